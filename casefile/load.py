@@ -1,0 +1,122 @@
+"""Read a TOML case, check every key, resolve defaults, run the geometric checks."""
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from .schema import REQUIRED_SECTIONS, SECTIONS, TOP_LEVEL, Case, CaseError
+
+
+def _typename(kind: type) -> str:
+    return {float: "a number", int: "an integer", str: "a string", list: "a list"}[kind]
+
+
+def _coerce(key: str, value: Any, kind: type, source: str) -> Any:
+    """Check a raw TOML value against the field's kind (ints are accepted as floats)."""
+    ok = (
+        (kind is float and isinstance(value, (int, float)) and not isinstance(value, bool))
+        or (kind is int and isinstance(value, int) and not isinstance(value, bool))
+        or (kind is str and isinstance(value, str))
+        or (kind is list and isinstance(value, list))
+    )
+    if not ok:
+        raise CaseError(key, value, f"must be {_typename(kind)}, not {type(value).__name__}", source)
+    if kind is float:
+        value = float(value)
+        if not math.isfinite(value):
+            raise CaseError(key, value, "must be finite", source)
+    if kind is list:
+        value = tuple(value)
+    return value
+
+
+def _resolve_expr(key: str, expr: str, m: float, source: str) -> float:
+    """Defaults like '0.3*m' are multiples of the module."""
+    coef, _, var = expr.partition("*")
+    if var != "m":
+        raise CaseError(key, expr, "a string default must read '<number>*m'", source)
+    return float(coef) * m
+
+
+def _section(name: str, cls: type, raw: Any, m: float | None, source: str):
+    if not isinstance(raw, dict):
+        raise CaseError(name, raw, "must be a table ([" + name + "])", source)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    for k in raw:
+        if k not in fields:
+            raise CaseError(f"{name}.{k}", raw[k],
+                            f"unknown key; allowed in [{name}]: {', '.join(fields)}", source)
+    values = {}
+    for fname, f in fields.items():
+        key = f"{name}.{fname}"
+        md = f.metadata
+        if fname in raw:
+            v = _coerce(key, raw[fname], md["kind"], source)
+            # Strings given where numbers are expected are not allowed; "0.3*m" only as default.
+        elif "default" in md:
+            v = md["default"]
+            if isinstance(v, str) and md["kind"] is float:
+                v = _resolve_expr(key, v, m, source)
+        else:
+            raise CaseError(key, None, f"is required ({md['rule']})", source)
+        if not md["check"](v):
+            raise CaseError(key, list(v) if isinstance(v, tuple) else v, md["rule"], source)
+        values[fname] = v
+    return cls(**values)
+
+
+def load_case_dict(raw: dict, source: str = "") -> Case:
+    """Validate a parsed case dictionary and return the resolved :class:`Case`."""
+    for k in raw:
+        if k not in SECTIONS and k not in TOP_LEVEL:
+            raise CaseError(k, raw[k], "unknown top-level key; allowed: "
+                            + ", ".join((*TOP_LEVEL, *SECTIONS)), source)
+    name = raw.get("name")
+    if not isinstance(name, str) or not name or not name.replace("_", "").replace("-", "").isalnum():
+        raise CaseError("name", name, "is required: a non-empty string of letters, digits, '-' or '_'",
+                        source)
+    desc = raw.get("description", "")
+    if not isinstance(desc, str):
+        raise CaseError("description", desc, "must be a string", source)
+    for s in REQUIRED_SECTIONS:
+        if s not in raw:
+            raise CaseError(s, None, f"section [{s}] is required", source)
+    gear = _section("gear", SECTIONS["gear"], raw["gear"], None, source)
+    parts = {s: _section(s, cls, raw.get(s, {}), gear.m, source)
+             for s, cls in SECTIONS.items() if s != "gear"}
+    case = Case(name=name, description=desc, gear=gear, **parts)
+    check_geometry(case, source)
+    return case
+
+
+def load_case(path: str | Path) -> Case:
+    """Load and validate a TOML case file."""
+    path = Path(path)
+    if not path.is_file():
+        raise CaseError("case", str(path), "case file does not exist")
+    try:
+        raw = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise CaseError("case", str(path), f"is not valid TOML ({exc})") from exc
+    return load_case_dict(raw, source=str(path))
+
+
+def check_geometry(case: Case, source: str = "") -> None:
+    """The physical and geometric rules of ``spec/dca_profile.md``."""
+    from conjugate.dca import DCAFlank  # local import: conjugate imports casefile
+
+    g = case.gear
+    if g.zc <= g.zf:
+        raise CaseError("gear.zc", g.zc, f"must be greater than gear.zf = {g.zf}", source)
+    if (g.zc - g.zf) % 2:
+        raise CaseError("gear.zc", g.zc,
+                        f"zc − zf = {g.zc - g.zf} must be even (two-lobe elliptical cam)", source)
+    if case.r_m <= g.t:
+        raise CaseError("gear.t", g.t, f"neutral radius r_m = {case.r_m:.4g} mm must exceed t", source)
+    if g.w0_star * g.m >= 0.2 * case.r_m:
+        raise CaseError("gear.w0_star", g.w0_star,
+                        "w0*·m must be below 0.2·r_m (the ellipse model is for small deformation)", source)
+    DCAFlank.from_case(case).check(source)

@@ -1,0 +1,210 @@
+"""The case schema: sections as frozen dataclasses, each field with its rule.
+
+Units: millimetres and degrees throughout (N and N·m for loads, MPa for
+moduli). A field's metadata holds its rule: ``kind`` (python type accepted),
+``check`` (predicate on the value), ``rule`` (the text shown when it fails) and
+``default`` (absent = required). Defaults written as ``"0.3*m"`` are resolved
+against the module after loading, so the resolved case always holds numbers.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+
+class CaseError(ValueError):
+    """A case file breaks a rule. The message names key, value and rule."""
+
+    def __init__(self, key: str, value: Any, rule: str, source: str = ""):
+        self.key, self.value, self.rule, self.source = key, value, rule, source
+        where = f"{source}: " if source else ""
+        super().__init__(f"{where}case key '{key}' = {value!r}: {rule}")
+
+
+REQUIRED = object()
+
+
+def _f(kind: type, rule: str, check=lambda v: True, default: Any = REQUIRED, doc: str = ""):
+    md = {"kind": kind, "rule": rule, "check": check, "doc": doc}
+    if default is REQUIRED:
+        return field(metadata=md)
+    md["default"] = default
+    return field(default=default, metadata=md)
+
+
+_pos = lambda v: v > 0  # noqa: E731
+_nonneg = lambda v: v >= 0  # noqa: E731
+
+
+@dataclass(frozen=True)
+class Gear:
+    """Gear pair and wave generator (mm)."""
+
+    m: float = _f(float, "must be > 0 (module, mm)", _pos)
+    zf: int = _f(int, "must be an integer >= 20 (flexspline teeth)", lambda v: v >= 20)
+    zc: int = _f(int, "must be an integer > zf (circular spline teeth)", lambda v: v >= 20)
+    w0_star: float = _f(float, "must be > 0 (radial deformation coefficient, a = r_m + w0*·m)", _pos)
+    t: float = _f(float, "must be > 0 (rim thickness under the teeth, mm)", _pos)
+
+    @property
+    def r_p(self) -> float:
+        """FS pitch radius m·zf/2 (mm)."""
+        return self.m * self.zf / 2.0
+
+
+@dataclass(frozen=True)
+class DCA:
+    """Double-circular-arc flexspline tooth in the tooth frame S1 (mm, deg)."""
+
+    ha: float = _f(float, "must be > 0 (addendum, mm)", _pos)
+    hf: float = _f(float, "must be > 0 (dedendum, mm)", _pos)
+    sp: float = _f(float, "must be > 0 (tooth thickness on the pitch line, mm)", _pos)
+    delta: float = _f(float, "must lie in [0, 45) degrees (common tangent inclination)",
+                      lambda v: 0 <= v < 45)
+    hla: float = _f(float, "must be >= 0 (pitch point to convex tangent point A, mm)", _nonneg)
+    hlf: float = _f(float, "must be >= 0 (pitch point to concave tangent point F, mm)", _nonneg)
+    rho_a: float = _f(float, "must be > 0 (convex arc radius, mm)", _pos)
+    rho_f: float = _f(float, "must be > 0 (concave arc radius, mm)", _pos)
+    root_fillet: float | str = _f(float, "must be > 0 (FS root fillet radius, mm; meshing only)",
+                                  _pos, default="0.3*m")
+
+
+@dataclass(frozen=True)
+class Conjugate:
+    """Settings of the conjugate solver."""
+
+    methods: tuple = _f(list, "must be a non-empty list of 'precise' / 'approximate', no repeats",
+                        lambda v: len(v) > 0 and len(set(v)) == len(v)
+                        and all(x in ("precise", "approximate") for x in v),
+                        default=("precise", "approximate"))
+    n_flank: int = _f(int, "must be an integer in [50, 20000] (flank samples for the seed grid and CSV)",
+                      lambda v: 50 <= v <= 20000, default=400)
+    n_wg: int = _f(int, "must be an integer in [90, 100000] (WG-angle samples over [-90°, 90°] for seeding)",
+                   lambda v: 90 <= v <= 100000, default=721)
+    zone_tol_deg: float = _f(float, "must lie in (0, 0.01] degrees (zone-bound accuracy)",
+                             lambda v: 0 < v <= 0.01, default=1e-6)
+    cover_tol_mm: float = _f(float, "must lie in (0, 1e-4] mm (depth at which a point counts as covered)",
+                             lambda v: 0 < v <= 1e-4, default=1e-9)
+    approx_deformation: str = _f(str, "must be 'ellipse' (w = r(φ) − r_m) or 'cos2' (w = w0·cos 2φ)",
+                                 lambda v: v in ("ellipse", "cos2"), default="ellipse")
+
+
+@dataclass(frozen=True)
+class CSProfile:
+    """Circular-spline tooth-space construction around the fitted flanks (mm)."""
+
+    c_tip: float | str = _f(float, "must be > 0 (radial tip/root clearance to the FS at the major axis, mm)",
+                            _pos, default="0.05*m")
+    fillet: float | str = _f(float, "must be > 0 (CS fillet radius at tooth-space bottom and tip, mm)",
+                             _pos, default="0.1*m")
+
+
+@dataclass(frozen=True)
+class Backlash:
+    """No-load backlash simulation through the wave-generator cycle."""
+
+    step_deg: float = _f(float, "must lie in (0, 10] degrees (WG-angle step)", lambda v: 0 < v <= 10,
+                         default=0.25)
+    contact_tol_um: float = _f(float, "must be > 0 (a pair is 'in contact' within this backlash, µm)",
+                               _pos, default=0.1)
+
+
+@dataclass(frozen=True)
+class FEA:
+    """Contact FEA of the assembled gear pair (``spec/fea_model.md``); MPa, mm, N·m, µm."""
+
+    E_fs: float = _f(float, "must be > 0 (flexspline Young's modulus, MPa)", _pos, default=206000.0)
+    nu_fs: float = _f(float, "must lie in [0, 0.5) (flexspline Poisson ratio)",
+                      lambda v: 0 <= v < 0.5, default=0.3)
+    yield_fs: float = _f(float, "must be > 0 (flexspline yield strength, MPa)", _pos, default=835.0)
+    E_cs: float = _f(float, "must be > 0 (circular spline Young's modulus, MPa)", _pos, default=206000.0)
+    nu_cs: float = _f(float, "must lie in [0, 0.5) (circular spline Poisson ratio)",
+                      lambda v: 0 <= v < 0.5, default=0.3)
+    face_width: float = _f(float, "must be > 0 (face width = plane-stress thickness, mm)", _pos,
+                           default=10.0)
+    torque: float = _f(float, "must be >= 0 (output torque on the CS, N·m)", _nonneg, default=20.0)
+    cs_model: str = _f(str, "must be 'elastic' or 'rigid' (circular spline model)",
+                       lambda v: v in ("elastic", "rigid"), default="elastic")
+    max_penetration_um: float = _f(float, "must lie in (0, 1] µm (max contact penetration at convergence)",
+                                   lambda v: 0 < v <= 1, default=0.05)
+    assembly_increments: int = _f(int, "must be an integer in [1, 200] (cam-growth increments)",
+                                  lambda v: 1 <= v <= 200, default=4)
+    load_increments: int = _f(int, "must be an integer in [1, 200] (torque increments)",
+                              lambda v: 1 <= v <= 200, default=2)
+    newton_rtol: float = _f(float, "must lie in (0, 1e-3] (Newton force-residual tolerance, relative)",
+                            lambda v: 0 < v <= 1e-3, default=1e-8)
+    newton_max_iter: int = _f(int, "must be an integer in [2, 200] (Newton iterations per increment)",
+                              lambda v: 2 <= v <= 200, default=30)
+    max_cutbacks: int = _f(int, "must be an integer in [0, 10] (increment halvings before a step fails)",
+                           lambda v: 0 <= v <= 10, default=4)
+    penalty_factor: float = _f(float, "must lie in [0.1, 1e6] (contact penalty = factor·E/h, initial)",
+                               lambda v: 0.1 <= v <= 1e6, default=10.0)
+    insert_tol_um: float = _f(float, "must be >= 0 (FS–CS interference accepted at axial insertion, µm)",
+                              _nonneg, default=5.0)
+
+
+@dataclass(frozen=True)
+class Case:
+    """A fully resolved, validated case."""
+
+    name: str
+    gear: Gear
+    dca: DCA
+    conjugate: Conjugate = Conjugate()
+    cs_profile: CSProfile = CSProfile()
+    backlash: Backlash = Backlash()
+    fea: FEA = FEA()
+    description: str = ""
+
+    # Derived geometry (mm) -------------------------------------------------
+    @property
+    def r_p(self) -> float:
+        return self.gear.r_p
+
+    @property
+    def r_m(self) -> float:
+        """Neutral radius r_p − hf − t/2 (mm)."""
+        return self.gear.r_p - self.dca.hf - self.gear.t / 2.0
+
+    @property
+    def a(self) -> float:
+        """Semi-major axis of the neutral ellipse r_m + w0*·m (mm)."""
+        return self.r_m + self.gear.w0_star * self.gear.m
+
+
+SECTIONS: dict[str, type] = {
+    "gear": Gear,
+    "dca": DCA,
+    "conjugate": Conjugate,
+    "cs_profile": CSProfile,
+    "backlash": Backlash,
+    "fea": FEA,
+}
+REQUIRED_SECTIONS = ("gear", "dca")
+TOP_LEVEL = ("name", "description")
+
+
+def case_to_dict(case: Case) -> dict:
+    """Plain-JSON dictionary of a resolved case (tuples become lists)."""
+    d = dataclasses.asdict(case)
+
+    def fix(v):
+        if isinstance(v, tuple):
+            return [fix(x) for x in v]
+        if isinstance(v, dict):
+            return {k: fix(x) for k, x in v.items()}
+        if isinstance(v, float) and not math.isfinite(v):
+            return str(v)
+        return v
+
+    return fix(d)
+
+
+def case_hash(case: Case) -> str:
+    """SHA-256 (first 16 hex digits) of the resolved case's canonical JSON."""
+    blob = json.dumps(case_to_dict(case), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]

@@ -1,0 +1,110 @@
+"""The conjugate solver: from a case to conjugate zones and CS points, for one method.
+
+>>> from casefile import load_case
+>>> from conjugate.solver import solve
+>>> res = solve(load_case("cases/dca160.toml"), "precise")
+>>> [z.x_deg for z in res.zones if z.flank == "right"]      # doctest: +SKIP
+
+The right flank is traced and classified; the left flank's zones and points
+are its exact mirror (x → −x, x2 → −x2), since the tooth, the cam and the
+kinematics are symmetric (``tests/test_conjugate_zones.py`` checks this
+against an independent left-flank computation).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from casefile import Case
+
+from .branches import trace
+from .dca import DCAFlank
+from .envelope import Cover, Meshing
+from .kinematics import Ellipse, Kinematics
+from .zones import ClassifiedBranch, Zone, classify, zones_of
+
+
+@dataclass(frozen=True)
+class ZoneReport:
+    """A zone with its bounds in every angle a user may want (degrees)."""
+
+    flank: str
+    x_deg: tuple[float, float]      # the method's independent variable
+    phi1_deg: tuple[float, float]   # polar angle of O1 on the deformed curve (WG frame)
+    phi_deg: tuple[float, float]    # undeformed angle of the tooth
+    phi2_deg: tuple[float, float]   # wave-generator rotation
+    u_mm: tuple[float, float]       # FS flank interval used (arc length from the tip)
+    segments: tuple[str, ...]
+    ends: tuple[str, str]
+
+
+@dataclass(frozen=True)
+class ConjugateResult:
+    """Everything the conjugate stage produces for one case and method."""
+
+    method: str
+    case: Case
+    ellipse: Ellipse
+    kinematics: Kinematics
+    flank: DCAFlank
+    branches: tuple[ClassifiedBranch, ...]
+    zones: tuple[ZoneReport, ...]
+
+    def points(self) -> dict[str, np.ndarray]:
+        """Valid conjugate points of the right flank (S2, mm), ordered along the CS profile.
+
+        Order: by y2 descending (from the tooth-space bottom towards the CS tip); the
+        CS flank is single-valued in y2 (checked). Keys: u, x, phi1, x2, y2, segment, branch.
+        """
+        rows = []
+        for k, b in enumerate(self.branches):
+            v = b.valid
+            mo = self.kinematics(b.x[v])
+            rows.append(np.column_stack([b.u[v], b.x[v], mo.phi1, b.q[v, 0], b.q[v, 1],
+                                         b.segment[v], np.full(v.sum(), k)]))
+        a = np.concatenate(rows) if rows else np.zeros((0, 7))
+        a = a[np.lexsort((a[:, 3], -a[:, 4]))]
+        keys = ("u", "x", "phi1", "x2", "y2", "segment", "branch")
+        return {k: a[:, i] for i, k in enumerate(keys)}
+
+
+def _angles(kin: Kinematics, x: np.ndarray) -> dict[str, np.ndarray]:
+    mo = kin(x)
+    phi = mo.phi2 / kin.ratio
+    return {"x": x, "phi1": mo.phi1, "phi": phi, "phi2": mo.phi2}
+
+
+def _report(kin: Kinematics, z: Zone) -> ZoneReport:
+    a = _angles(kin, np.array(z.x))
+    deg = {k: tuple(float(np.degrees(v)) for v in a[k]) for k in a}
+    return ZoneReport(z.flank, deg["x"], deg["phi1"], deg["phi"], deg["phi2"], z.u, z.segments, z.ends)
+
+
+def _mirror(z: Zone) -> Zone:
+    return Zone("left", (-z.x[1], -z.x[0]), z.u, z.segments, (z.ends[1], z.ends[0]))
+
+
+def solve_flank(case: Case, method: str, side: int = +1) -> tuple[list[ClassifiedBranch], list[Zone]]:
+    """Trace and classify the branches of one flank (side +1 right, −1 left)."""
+    cj = case.conjugate
+    flank = DCAFlank.from_case(case)
+    kin = Kinematics.from_case(case, method)
+    mesh = Meshing(flank, kin, side)
+    cover = Cover(flank, kin, n_grid=2 * cj.n_wg * 5 + 1)
+    xtol = math.radians(cj.zone_tol_deg) * 1e-2
+    branches = [classify(mesh, cover, b, cj.cover_tol_mm, xtol) for b in trace(mesh, cj.n_flank, cj.n_wg)]
+    zones = zones_of(branches, "right" if side > 0 else "left", flank.length, flank.breaks)
+    return branches, zones
+
+
+def solve(case: Case, method: str) -> ConjugateResult:
+    """Conjugate zones and CS points of ``case`` by ``method`` ("precise" or "approximate")."""
+    branches, zones = solve_flank(case, method, +1)
+    kin = Kinematics.from_case(case, method)
+    allz = list(zones) + [_mirror(z) for z in zones]
+    allz.sort(key=lambda z: (z.flank != "right", z.x[0]))
+    return ConjugateResult(method=method, case=case, ellipse=kin.ellipse, kinematics=kin,
+                           flank=DCAFlank.from_case(case), branches=tuple(branches),
+                           zones=tuple(_report(kin, z) for z in allz))

@@ -1,0 +1,153 @@
+"""Closed chains of exact pieces (conjugate.curves Line/Arc) in the global gear frame.
+
+Global frame: origin at the gear centre, mm. Polar angles of teeth are measured
+from +Y towards +X (the sense of ``conjugate.kinematics.rotate``: R(θ)·(0, 1) =
+(sin θ, cos θ)), so tooth k of a ring of z teeth sits at θ_k = 2πk/z, clockwise
+seen with +X right and +Y up. Arc angles (``Arc.theta0/theta1``) keep the
+conjugate.curves convention: from +X towards +Y.
+
+A :class:`Labelled` piece carries the physical group it belongs to, its role in
+the tooth (e.g. ``right_concave``) and its tooth index.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from conjugate.curves import Arc, Line
+
+Piece = Line | Arc
+
+
+@dataclass(frozen=True)
+class Labelled:
+    """A piece with its physical group, its role in the tooth and the tooth index."""
+
+    piece: Piece
+    group: str
+    role: str
+    tooth: int
+
+
+def rot(theta: float, xy) -> np.ndarray:
+    """R(θ)·xy with R(θ) = [[cos θ, sin θ], [−sin θ, cos θ]] (turns +Y towards +X by θ)."""
+    xy = np.asarray(xy, dtype=float)
+    c, s = math.cos(theta), math.sin(theta)
+    return np.stack([c * xy[..., 0] + s * xy[..., 1], -s * xy[..., 0] + c * xy[..., 1]], -1)
+
+
+def rotate_piece(pc: Piece, theta: float) -> Piece:
+    """The piece turned by R(θ) about the origin (arc angles shift by −θ)."""
+    if isinstance(pc, Line):
+        return Line(tuple(rot(theta, pc.p0)), tuple(rot(theta, pc.p1)))
+    c = rot(theta, pc.center)
+    return Arc((float(c[0]), float(c[1])), pc.radius, pc.theta0 - theta, pc.theta1 - theta)
+
+
+def reverse_piece(pc: Piece) -> Piece:
+    if isinstance(pc, Line):
+        return Line(pc.p1, pc.p0)
+    return Arc(pc.center, pc.radius, pc.theta1, pc.theta0)
+
+
+def mirror_piece(pc: Piece) -> Piece:
+    """Mirror in the Y axis (x → −x)."""
+    return pc.mirrored()
+
+
+def arc_between(center, radius: float, p0, p1, ccw: bool | None = None) -> Arc:
+    """The arc of the circle (center, radius) from p0 to p1, the shorter way unless ``ccw`` given."""
+    t0 = math.atan2(p0[1] - center[1], p0[0] - center[0])
+    t1 = math.atan2(p1[1] - center[1], p1[0] - center[0])
+    d = (t1 - t0 + math.pi) % (2 * math.pi) - math.pi
+    if ccw is True and d < 0:
+        d += 2 * math.pi
+    if ccw is False and d > 0:
+        d -= 2 * math.pi
+    return Arc((float(center[0]), float(center[1])), float(radius), t0, t0 + d)
+
+
+def start(pc: Piece) -> np.ndarray:
+    return np.asarray(pc.p0, dtype=float)
+
+
+def end(pc: Piece) -> np.ndarray:
+    return np.asarray(pc.p1, dtype=float)
+
+
+def signed_area(pieces) -> float:
+    """½∮(x dy − y dx) of a closed chain, exact per piece (mm²); > 0 counter-clockwise."""
+    total = 0.0
+    for pc in pieces:
+        if isinstance(pc, Line):
+            (x0, y0), (x1, y1) = pc.p0, pc.p1
+            total += 0.5 * (x0 * y1 - x1 * y0)
+        else:
+            cx, cy = pc.center
+            r, t0, t1 = pc.radius, pc.theta0, pc.theta1
+            total += 0.5 * (r * cx * (math.sin(t1) - math.sin(t0)) - r * cy * (math.cos(t1) - math.cos(t0))
+                            + r * r * (t1 - t0))
+    return total
+
+
+def distance_to_piece(pc: Piece, xy: np.ndarray) -> np.ndarray:
+    """Euclidean distance from points (..., 2) to the piece (segment or arc), exact (mm)."""
+    xy = np.asarray(xy, dtype=float)
+    if isinstance(pc, Line):
+        p0, p1 = np.asarray(pc.p0), np.asarray(pc.p1)
+        d = p1 - p0
+        s = np.clip(((xy - p0) @ d) / (d @ d), 0.0, 1.0)
+        return np.linalg.norm(xy - (p0 + s[..., None] * d), axis=-1)
+    c = np.asarray(pc.center)
+    v = xy - c
+    rr = np.linalg.norm(v, axis=-1)
+    th = np.arctan2(v[..., 1], v[..., 0])
+    lo, hi = min(pc.theta0, pc.theta1), max(pc.theta0, pc.theta1)
+    # angle of each point relative to the arc start, wrapped into [lo, lo + 2π)
+    rel = (th - lo) % (2 * np.pi)
+    inside = rel <= (hi - lo)
+    d_arc = np.abs(rr - pc.radius)
+    d_end = np.minimum(np.linalg.norm(xy - np.asarray(pc.p0), axis=-1),
+                       np.linalg.norm(xy - np.asarray(pc.p1), axis=-1))
+    return np.where(inside, d_arc, d_end)
+
+
+def distance_to_chain(pieces, xy: np.ndarray) -> np.ndarray:
+    """Distance from points to the nearest piece of a chain (mm)."""
+    xy = np.asarray(xy, dtype=float)
+    out = np.full(xy.shape[:-1], np.inf)
+    for pc in pieces:
+        out = np.minimum(out, distance_to_piece(pc, xy))
+    return out
+
+
+def check_closed(pieces, tol: float, what: str) -> None:
+    """Raise ValueError if consecutive pieces do not meet (cyclically) within ``tol`` mm."""
+    n = len(pieces)
+    for i in range(n):
+        gap = float(np.linalg.norm(end(pieces[i]) - start(pieces[(i + 1) % n])))
+        if gap > tol:
+            raise ValueError(f"{what}: piece {i} ends {gap:.3e} mm away from the start of piece "
+                             f"{(i + 1) % n} (must meet within {tol:g} mm)")
+
+
+def circle_intersections(c0, r0: float, c1, r1: float) -> np.ndarray:
+    """The (0, 1 or 2) intersection points of two circles, shape (k, 2)."""
+    c0, c1 = np.asarray(c0, float), np.asarray(c1, float)
+    d = float(np.linalg.norm(c1 - c0))
+    if d == 0 or d > r0 + r1 or d < abs(r0 - r1):
+        return np.zeros((0, 2))
+    a = (r0 * r0 - r1 * r1 + d * d) / (2 * d)
+    h = math.sqrt(max(r0 * r0 - a * a, 0.0))
+    e = (c1 - c0) / d
+    m = c0 + a * e
+    n = np.array([-e[1], e[0]])
+    return np.array([m + h * n, m - h * n])
+
+
+def polar_angle(xy) -> np.ndarray:
+    """Polar angle from +Y towards +X (rad), in (−π, π]."""
+    xy = np.asarray(xy, dtype=float)
+    return np.arctan2(xy[..., 0], xy[..., 1])

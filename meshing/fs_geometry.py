@@ -1,0 +1,180 @@
+"""The flexspline ring outline, exactly: DCA flanks, root fillets, tip and root circles, bore.
+
+Global frame (see :mod:`meshing.chain`): gear centre at the origin, tooth 0 axis on
++Y, tooth k axis at polar angle θ_k = 2πk/zf from +Y towards +X. A point r1 of the
+tooth frame S1 maps to R(θ_k)·(r1 + (0, r_m)).
+
+Construction of tooth 0 (right half; the left half is its mirror x → −x):
+
+- tip: the arc of the tip circle R_t = r_m + y_tip between the two tip corners T,
+  T' where each convex flank arc meets that circle (circle–circle intersection;
+  the DCA tip line y = y_tip touches the tip circle only on the axis, so the corner
+  lies a little below the line and the convex arc is trimmed there);
+- convex arc T → A, line A → F, concave arc F → T_f (DCAFlank pieces);
+- root fillet of radius r_f (``dca.root_fillet``) tangent to the concave arc
+  (internally: centre at distance ρf − r_f from Cf) and to the root circle
+  R_r = r_m + y_root (externally: centre at distance R_r + r_f from the origin);
+  T_f and T_r are its tangent points;
+- root: the arc of the root circle from T_r of tooth k to T_r' of tooth k + 1.
+
+Every geometric rule is checked with a :class:`casefile.CaseError` naming the key.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from casefile import Case, CaseError
+from conjugate.curves import Arc, Line
+from conjugate.dca import DCAFlank
+
+from .chain import (Labelled, arc_between, circle_intersections, mirror_piece, polar_angle,
+                    reverse_piece, rotate_piece, signed_area)
+
+
+@dataclass(frozen=True)
+class FSTooth:
+    """Tooth 0 of the FS in the global frame (mm), with the derived radii and angles."""
+
+    zf: int
+    r_m: float
+    r_bore: float
+    r_root: float
+    r_tip: float
+    fillet: float
+    convex: Arc          # right flank, T → A
+    line: Line           # A → F
+    concave: Arc         # F → T_f
+    root_fillet: Arc     # T_f → T_r
+    tip_half_angle: float    # polar angle of T (rad)
+    root_half_angle: float   # polar angle of T_r (rad)
+
+    # ------------------------------------------------------------ pieces
+    def right(self) -> tuple:
+        return (self.convex, self.line, self.concave, self.root_fillet)
+
+    def tip(self) -> Arc:
+        """Tip arc from the left corner T' to the right corner T (increasing polar angle)."""
+        return arc_between((0.0, 0.0), self.r_tip, mirror_piece(self.convex).p0, self.convex.p0)
+
+    def root(self) -> Arc:
+        """Root-circle arc from T_r of tooth 0 to the left T_r' of tooth 1."""
+        p0 = self.root_fillet.p1
+        p1 = rotate_piece(mirror_piece(self.root_fillet), 2 * math.pi / self.zf).p1
+        return arc_between((0.0, 0.0), self.r_root, p0, p1)
+
+    def pitch(self) -> list[tuple]:
+        """Tooth 0 plus the following root arc, in increasing polar angle, as (piece, group, role)."""
+        left = [reverse_piece(mirror_piece(p)) for p in self.right()][::-1]
+        roles = ("fillet", "concave", "line", "convex")
+        out = [(p, "fs_root_fillets" if r == "fillet" else "fs_flanks", "left_" + r)
+               for p, r in zip(left, roles)]
+        out.append((self.tip(), "fs_tips", "tip"))
+        out += [(p, "fs_flanks" if r != "fillet" else "fs_root_fillets", "right_" + r)
+                for p, r in zip(self.right(), roles[::-1])]
+        out.append((self.root(), "fs_roots", "root"))
+        return out
+
+    def ring(self) -> list[Labelled]:
+        """All zf teeth: one closed chain of labelled pieces in increasing polar angle."""
+        base = self.pitch()
+        out = []
+        for k in range(self.zf):
+            th = 2 * math.pi * k / self.zf
+            out += [Labelled(rotate_piece(p, th), g, r, k) for p, g, r in base]
+        return out
+
+    def outline_s1(self) -> list:
+        """The tooth's outline fillet to fillet (no root arcs) in S1 (origin on the neutral curve)."""
+        sh = np.array([0.0, self.r_m])
+        out = []
+        for p, _, role in self.pitch()[:-1]:
+            if isinstance(p, Line):
+                out.append(Line(tuple(np.asarray(p.p0) - sh), tuple(np.asarray(p.p1) - sh)))
+            else:
+                out.append(Arc(tuple(np.asarray(p.center) - sh), p.radius, p.theta0, p.theta1))
+        return out
+
+    # ------------------------------------------------------------ exact area
+    def area(self) -> float:
+        """Exact area of the FS ring (mm²): outline by Green's theorem minus the bore disc."""
+        outer = abs(signed_area([lp.piece for lp in self.ring()]))
+        return outer - math.pi * self.r_bore**2
+
+
+def _pick(points: np.ndarray, center, target_angle: float) -> np.ndarray:
+    """The intersection point whose angle on the circle about ``center`` is nearest ``target_angle``."""
+    ang = np.arctan2(points[:, 1] - center[1], points[:, 0] - center[0])
+    d = np.abs((ang - target_angle + np.pi) % (2 * np.pi) - np.pi)
+    return points[int(np.argmin(d))]
+
+
+def _angle_on(center, p) -> float:
+    return math.atan2(p[1] - center[1], p[0] - center[0])
+
+
+def fs_tooth(case: Case, source: str = "") -> FSTooth:
+    """Build and check tooth 0 of the FS ring (global frame, mm)."""
+    fl = DCAFlank.from_case(case)
+    g = case.gear
+    r_m, zf = case.r_m, g.zf
+    rf = case.dca.root_fillet
+    r_tip, r_root, r_bore = r_m + fl.y_tip, r_m + fl.y_root, r_m - g.t / 2.0
+    sh = np.array([0.0, r_m])
+    ca, cf = fl.Ca + sh, fl.Cf + sh
+    A, F = fl.A + sh, fl.F + sh
+
+    # --- tip corner T: convex circle ∩ tip circle, the solution nearest the S1 tip corner
+    pts = circle_intersections((0.0, 0.0), r_tip, ca, fl.rho_a)
+    if len(pts) == 0:
+        raise CaseError("dca.rho_a", fl.rho_a, "the convex arc does not reach the tip circle", source)
+    T = _pick(pts, ca, fl.theta_tip)
+    th_T = _angle_on(ca, T)
+    if not (fl.delta < th_T <= fl.theta_tip + 1e-12):
+        raise CaseError("dca.ha", case.dca.ha, "the tip circle must meet the convex arc above its "
+                        f"tangent point A (corner at normal angle {math.degrees(th_T):.3f}°, "
+                        f"A at {math.degrees(fl.delta):.3f}°)", source)
+    tip_half = float(polar_angle(T))
+    if tip_half <= 0:
+        raise CaseError("dca.sp", case.dca.sp, "the tooth must have positive thickness on the tip "
+                        f"circle (half-angle {math.degrees(tip_half):.4f}°)", source)
+    convex = Arc((float(ca[0]), float(ca[1])), fl.rho_a, th_T, fl.delta)
+    line = Line(tuple(A), tuple(F))
+
+    # --- root fillet: centre on circle(0, R_r + rf) ∩ circle(Cf, ρf − rf)
+    if rf >= fl.rho_f:
+        raise CaseError("dca.root_fillet", rf, f"the root fillet does not fit: its radius must be "
+                        f"smaller than the concave arc radius rho_f = {fl.rho_f} mm", source)
+    psi_F = math.pi + fl.delta                       # angle of F on the concave circle
+    corner = circle_intersections((0.0, 0.0), r_root, cf, fl.rho_f)
+    if len(corner) == 0:
+        raise CaseError("dca.rho_f", fl.rho_f, "the concave arc does not reach the root circle", source)
+    C0 = _pick(corner, cf, math.pi + fl.theta_root)
+    psi_root = _angle_on(cf, C0) % (2 * math.pi)
+    cands = circle_intersections((0.0, 0.0), r_root + rf, cf, fl.rho_f - rf)
+    if len(cands) == 0:
+        raise CaseError("dca.root_fillet", rf, "the root fillet does not fit between the concave arc "
+                        "and the root circle (no tangent circle of that radius)", source)
+    c = _pick(cands, cf, psi_root)
+    psi_t = _angle_on(cf, c) % (2 * math.pi)
+    if not (psi_F < psi_t < psi_root):
+        raise CaseError("dca.root_fillet", rf, "the root fillet does not fit: its tangent point on the "
+                        f"concave arc (normal angle {math.degrees(psi_t - math.pi):.3f}°) must lie between "
+                        f"F ({fl.delta * 180 / math.pi:.3f}°) and the root circle "
+                        f"({math.degrees(psi_root - math.pi):.3f}°)", source)
+    Tf = cf + fl.rho_f * (c - cf) / np.linalg.norm(c - cf)
+    Tr = c * r_root / np.linalg.norm(c)
+    concave = Arc((float(cf[0]), float(cf[1])), fl.rho_f, psi_F, psi_t)
+    # the fillet turns the opposite way to the concave arc (it is internally tangent): from Tf to Tr
+    fillet = arc_between(c, rf, Tf, Tr)
+    root_half = float(polar_angle(Tr))
+    half_pitch = math.pi / zf
+    if root_half >= half_pitch * (1 - 1e-6):
+        raise CaseError("dca.root_fillet", rf, "adjacent teeth overlap at the root: the fillet reaches "
+                        f"the root circle at {math.degrees(root_half):.4f}°, beyond half the pitch "
+                        f"{math.degrees(half_pitch):.4f}°", source)
+    return FSTooth(zf=zf, r_m=r_m, r_bore=r_bore, r_root=r_root, r_tip=r_tip, fillet=rf, convex=convex,
+                   line=line, concave=concave, root_fillet=fillet, tip_half_angle=tip_half,
+                   root_half_angle=root_half)
