@@ -101,6 +101,9 @@ class CSProfile:
                             _pos, default="0.05*m")
     fillet: float | str = _f(float, "must be > 0 (CS fillet radius at tooth-space bottom and tip, mm)",
                              _pos, default="0.1*m")
+    fit: str = _f(str, "must be 'clearance' (least squares with no conjugate point cut, backlash >= 0 at "
+                  "the points) or 'lsq' (plain least squares)", lambda v: v in ("clearance", "lsq"),
+                  default="clearance")
 
 
 @dataclass(frozen=True)
@@ -147,6 +150,41 @@ class FEA:
                               _nonneg, default=5.0)
 
 
+_size = lambda v: v >= 0  # noqa: E731
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """gmsh meshes of the FS, CS and cam (mm, degrees). Sizes 0 mean "from ``level``"."""
+
+    level: str = _f(str, "must be 'coarse', 'default' or 'fine' (mesh size level)",
+                    lambda v: v in ("coarse", "default", "fine"), default="default")
+    engagement_deg: float = _f(float, "must lie in (0, 90] degrees (half-width of the fine sectors "
+                               "around both major axes)", lambda v: 0 < v <= 90, default=60.0)
+    h_flank: float = _f(float, "must be >= 0 (element size on engaged flanks, mm; 0: from level)", _size,
+                        default=0.0)
+    h_fillet: float = _f(float, "must be >= 0 (element size on engaged root fillets, mm; 0: from level)",
+                         _size, default=0.0)
+    h_tooth: float = _f(float, "must be >= 0 (element size on the other teeth, mm; 0: from level)", _size,
+                        default=0.0)
+    h_rim: float = _f(float, "must be >= 0 (largest element in the FS, mm; 0: from level; "
+                      "capped at t/4)", _size, default=0.0)
+    h_cs_max: float = _f(float, "must be >= 0 (largest element in the CS, mm; 0: from level)", _size,
+                         default=0.0)
+    h_cam: float = _f(float, "must be >= 0 (element size of the cam, mm; 0: from level)", _size,
+                      default=0.0)
+    sag_um: float = _f(float, "must be >= 0 (largest chord sagitta on any arc, µm; 0: from level)",
+                       _size, default=0.0)
+    cs_outer_radius: float = _f(float, "must be > 0 (outer radius of the circular spline, mm)", _pos,
+                                default=32.0)
+    interference_tol_um: float = _f(float, "must be > 0 (largest FS–CS overlap at assembly accepted, µm)",
+                                    _pos, default=1.0)
+    min_angle_deg: float = _f(float, "must lie in (0, 60) degrees (quality: smallest triangle angle "
+                              "accepted)", lambda v: 0 < v < 60, default=18.0)
+    max_aspect: float = _f(float, "must be > 1 (quality: largest triangle aspect ratio accepted)",
+                           lambda v: v > 1, default=4.0)
+
+
 @dataclass(frozen=True)
 class Case:
     """A fully resolved, validated case."""
@@ -157,6 +195,7 @@ class Case:
     conjugate: Conjugate = Conjugate()
     cs_profile: CSProfile = CSProfile()
     backlash: Backlash = Backlash()
+    mesh: Mesh = Mesh()
     fea: FEA = FEA()
     description: str = ""
 
@@ -182,6 +221,7 @@ SECTIONS: dict[str, type] = {
     "conjugate": Conjugate,
     "cs_profile": CSProfile,
     "backlash": Backlash,
+    "mesh": Mesh,
     "fea": FEA,
 }
 REQUIRED_SECTIONS = ("gear", "dca")

@@ -63,29 +63,39 @@ def project(mesh: Meshing, u: np.ndarray, x: np.ndarray, iters: int = 8):
     return u, x, np.abs(mesh.f(u, x))
 
 
-def solve_x(mesh: Meshing, u: np.ndarray, x0: np.ndarray, iters: int = 50, tol: float = 1e-15):
-    """Newton in x at fixed u (vectorised): roots of f(u, ·) near x0."""
+def solve_x(mesh: Meshing, u: np.ndarray, x0: np.ndarray, iters: int = 30, tol: float = 1e-14):
+    """Newton in x at fixed u (vectorised): roots of f(u, ·) near x0.
+
+    Stops when every step is below ``tol`` rad (quadratic convergence makes the
+    last step's error ≈ tol², i.e. round-off) or when the steps stop shrinking.
+    """
     x = np.asarray(x0, float).copy()
     u = np.broadcast_to(np.asarray(u, float), x.shape)
+    last = np.inf
     for _ in range(iters):
         f, _, fx = mesh.f(u, x, derivs=True)
         dx = -f / fx
         x = x + dx
-        if np.all(np.abs(dx) < tol):
+        big = np.max(np.abs(dx)) if dx.size else 0.0
+        if big < tol or (big < 1e-12 and big >= 0.5 * last):
             break
+        last = big
     return x
 
 
-def solve_u(mesh: Meshing, x: np.ndarray, u0: np.ndarray, iters: int = 50, tol: float = 1e-15):
-    """Newton in u at fixed x (vectorised): roots of f(·, x) near u0."""
+def solve_u(mesh: Meshing, x: np.ndarray, u0: np.ndarray, iters: int = 30, tol: float = 1e-14):
+    """Newton in u at fixed x (vectorised): roots of f(·, x) near u0 (stopping as :func:`solve_x`)."""
     u = np.asarray(u0, float).copy()
     x = np.broadcast_to(np.asarray(x, float), u.shape)
+    last = np.inf
     for _ in range(iters):
         f, fu, _ = mesh.f(u, x, derivs=True)
         du = -f / fu
         u = u + du
-        if np.all(np.abs(du) < tol * max(1.0, mesh.flank.length)):
+        big = np.max(np.abs(du)) if du.size else 0.0
+        if big < tol or (big < 1e-12 and big >= 0.5 * last):
             break
+        last = big
     return u
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -47,55 +48,55 @@ class DCAFlank:
                    pitch_half_angle=math.pi / g.zf, y_neutral_radius=case.r_m)
 
     # ------------------------------------------------------------ derived points
-    @property
+    @cached_property
     def y_root(self) -> float:
         return self.y_p - self.hf
 
-    @property
+    @cached_property
     def y_tip(self) -> float:
         return self.y_p + self.ha
 
-    @property
+    @cached_property
     def P(self) -> np.ndarray:
         return np.array([self.sp / 2.0, self.y_p])
 
-    @property
+    @cached_property
     def updir(self) -> np.ndarray:
         return np.array([-math.sin(self.delta), math.cos(self.delta)])
 
-    @property
+    @cached_property
     def nline(self) -> np.ndarray:
         return np.array([math.cos(self.delta), math.sin(self.delta)])
 
-    @property
+    @cached_property
     def A(self) -> np.ndarray:
         return self.P + self.hla * self.updir
 
-    @property
+    @cached_property
     def F(self) -> np.ndarray:
         return self.P - self.hlf * self.updir
 
-    @property
+    @cached_property
     def Ca(self) -> np.ndarray:
         return self.A - self.rho_a * self.nline
 
-    @property
+    @cached_property
     def Cf(self) -> np.ndarray:
         return self.F + self.rho_f * self.nline
 
-    @property
+    @cached_property
     def theta_tip(self) -> float:
         """Normal angle of the convex arc at the tip line (rad)."""
         s = (self.y_tip - self.Ca[1]) / self.rho_a
         return math.asin(min(1.0, max(-1.0, s)))
 
-    @property
+    @cached_property
     def theta_root(self) -> float:
         """Normal angle of the concave arc at the root line (rad)."""
         s = (self.Cf[1] - self.y_root) / self.rho_f
         return math.asin(min(1.0, max(-1.0, s)))
 
-    @property
+    @cached_property
     def breaks(self) -> np.ndarray:
         """Arc-length positions [0, u_A, u_F, L] of tip, A, F and root (mm)."""
         la = self.rho_a * (self.theta_tip - self.delta)
@@ -103,7 +104,7 @@ class DCAFlank:
         lf = self.rho_f * (self.theta_root - self.delta)
         return np.array([0.0, la, la + ll, la + ll + lf])
 
-    @property
+    @cached_property
     def length(self) -> float:
         return float(self.breaks[-1])
 

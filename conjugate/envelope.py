@@ -96,10 +96,15 @@ class Cover:
     x_range: tuple[float, float] = (-np.pi / 2, np.pi / 2)
     n_grid: int = 3601
 
-    def _grid(self):
-        xs = np.linspace(*self.x_range, self.n_grid)
-        mo = self.kin(xs)
-        return xs, mo
+    def _grid(self, window: tuple[float, float] | None = None):
+        lo, hi = self.x_range
+        if window is None:
+            xs = np.linspace(lo, hi, self.n_grid)
+        else:
+            a, b = max(lo, window[0]), min(hi, window[1])
+            n = max(121, int(self.n_grid * (b - a) / (hi - lo)))
+            xs = np.linspace(a, b, n)
+        return xs, self.kin(xs)
 
     def depth_at(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
         """Inside depth of points q (..., 2) in the tooth at positions x (broadcast), mm."""
@@ -108,17 +113,17 @@ class Cover:
         return self.flank.inside_depth(local)
 
     def depth(self, q: np.ndarray, exclude: np.ndarray | None = None, exclude_width: float = 0.0,
-              chunk: int = 256) -> tuple[np.ndarray, np.ndarray]:
+              window: tuple[float, float] | None = None, chunk: int = 256) -> tuple[np.ndarray, np.ndarray]:
         """Max inside depth over x' of each point q (N, 2) and where it is attained.
 
         ``exclude`` (N,) with ``exclude_width`` (rad) masks |x' − exclude| < width from the grid
-        search (the refinement may still move into it). Returns (depth mm, x' rad).
+        search (the refinement may still move into it); ``window`` = (lo, hi) rad restricts
+        the search to that range of x'. Returns (depth mm, x' rad).
         """
         q = np.atleast_2d(q)
-        xs, mo = self._grid()
+        xs, mo = self._grid(window)
         best = np.empty(len(q))
         arg = np.empty(len(q))
-        h = xs[1] - xs[0]
         for s in range(0, len(q), chunk):
             qq = q[s:s + chunk, None, :]
             local = rotate_t(mo.beta[None, :], qq - mo.p[None, :, :])
@@ -128,41 +133,49 @@ class Cover:
             j = np.argmax(d, axis=1)
             lo = xs[np.maximum(j - 1, 0)]
             hi = xs[np.minimum(j + 1, len(xs) - 1)]
-            xb, db = _golden_max(lambda x: self.depth_at(q[s:s + chunk], x), lo, hi, tol=1e-12)
+            xb, db = _zoom_max(lambda x: self.depth_at(q[s:s + chunk][None, :, :], x), lo, hi, tol=1e-10)
             grid_best = d[np.arange(len(j)), j]
             use = db >= grid_best
             best[s:s + chunk] = np.where(use, db, grid_best)
             arg[s:s + chunk] = np.where(use, xb, xs[j])
-        del h
         return best, arg
 
+    def depth_split(self, q: np.ndarray, x_own: np.ndarray, window: float) -> tuple[np.ndarray, np.ndarray]:
+        """Max inside depth of q over x', searched separately near and away from its own x.
 
-def _golden_max(fun, lo: np.ndarray, hi: np.ndarray, tol: float = 1e-12, maxiter: int = 80):
-    """Vectorised golden-section maximisation of fun(x) (x array) on [lo, hi]."""
-    g = (np.sqrt(5.0) - 1.0) / 2.0
+        A point of an envelope branch touches the tooth at its own position x_own (depth 0
+        there); a covering position elsewhere can give a narrow peak that a grid would lose
+        next to the broad maximum at x_own. So the neighbourhood |x' − x_own| < window is
+        maximised on its own and the rest of the range with it excluded. Returns (depth, x').
+        """
+        q = np.atleast_2d(q)
+        x_own = np.asarray(x_own, float)
+        lo = np.maximum(x_own - window, self.x_range[0])
+        hi = np.minimum(x_own + window, self.x_range[1])
+        xn, dn = _zoom_max(lambda x: self.depth_at(q[None, :, :], x), lo, hi, tol=1e-10)
+        df, xf = self.depth(q, exclude=x_own, exclude_width=window)
+        far = df > dn
+        return np.where(far, df, dn), np.where(far, xf, xn)
+
+
+def _zoom_max(fun, lo: np.ndarray, hi: np.ndarray, tol: float = 1e-12, n: int = 17, maxlev: int = 40):
+    """Vectorised maximisation of fun(x) on [lo, hi] by successive grid zooming.
+
+    Each level evaluates n points per lane in one call and keeps the two cells around the
+    best one (interval ÷ (n − 1)/2 per level); robust for the piecewise-smooth, locally
+    unimodal depth function and far cheaper in calls than golden section. Returns (x, f).
+    """
     a, b = lo.astype(float).copy(), hi.astype(float).copy()
-    c = b - g * (b - a)
-    d = a + g * (b - a)
-    fc, fd = fun(c), fun(d)
-    for _ in range(maxiter):
+    t = np.linspace(0.0, 1.0, n)
+    rows = np.arange(len(a))
+    for _ in range(maxlev):
+        xs = a[:, None] + (b - a)[:, None] * t[None, :]
+        fs = fun(xs.T).T          # fun takes x of shape (n, N): one row per trial, one column per lane
+        j = np.argmax(fs, axis=1)
+        xb, fb = xs[rows, j], fs[rows, j]
+        h = (b - a) / (n - 1)
+        a, b = np.maximum(lo, xb - h), np.minimum(hi, xb + h)
         if np.all(b - a < tol):
             break
-        left = fc > fd
-        b = np.where(left, d, b)
-        a = np.where(left, a, c)
-        new_c = b - g * (b - a)
-        new_d = a + g * (b - a)
-        c_next = np.where(left, new_c, d)
-        d_next = np.where(left, c, new_d)
-        fc_next = np.where(left, np.nan, fd)
-        fd_next = np.where(left, fc, np.nan)
-        need_c = left
-        need_d = ~left
-        # evaluate the one new point per lane
-        xe = np.where(need_c, c_next, d_next)
-        fe = fun(xe)
-        fc = np.where(need_c, fe, fc_next)
-        fd = np.where(need_d, fe, fd_next)
-        c, d = c_next, d_next
-    xm = np.where(fc > fd, c, d)
-    return xm, np.maximum(fc, fd)
+    return xb, fb
+

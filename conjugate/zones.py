@@ -34,6 +34,7 @@ from .dca import SEGMENT_NAMES
 from .envelope import Cover, Meshing, to_s2
 
 LOCAL_WINDOW = np.radians(0.5)  # covering positions closer than this to x are "local"
+SEARCH_WINDOW = np.radians(5.0)  # while locating a crossing, x' is searched this close to the cover
 
 
 @dataclass(frozen=True)
@@ -136,7 +137,7 @@ def classify(mesh: Meshing, cover: Cover, br: Branch, tol: float, xtol: float) -
 
     # -- validity
     q = to_s2(kin(x), mesh.geometry(u)[0])
-    depth, xcov = cover.depth(q)
+    depth, xcov = cover.depth_split(q, x, LOCAL_WINDOW)
     valid = depth <= tol
     # locate validity changes exactly
     ins = []
@@ -167,13 +168,15 @@ def _locate_change(mesh, cover, u, x, i, valid, xcov, tol, xtol):
     far = abs(xc - x[bad]) > 2 * LOCAL_WINDOW
     sign_valid = -1.0 if valid[i] else 1.0  # g < 0 on the valid side at λ = 0 if valid[i]
 
+    win = (xc - SEARCH_WINDOW, xc + SEARCH_WINDOW)
+
     def g(lam):
         uu, xx = w(lam)
         qq = to_s2(mesh.kin(np.array([xx])), mesh.geometry(np.array([uu]))[0])
         if far:
-            d, _ = cover.depth(qq, exclude=np.array([xx]), exclude_width=LOCAL_WINDOW)
+            d, _ = cover.depth(qq, exclude=np.array([xx]), exclude_width=LOCAL_WINDOW, window=win)
             return float(d[0])
-        d, _ = cover.depth(qq)
+        d, _ = cover.depth_split(qq, np.array([xx]), LOCAL_WINDOW)
         return float(d[0]) - tol
 
     ga, gb = g(0.0), g(1.0)

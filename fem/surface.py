@@ -101,3 +101,16 @@ class Surface:
 
     def measure(self) -> float:
         return float(self.length.sum())
+
+
+def pressure_load(surface: Surface, pressure: float, thickness: float, ndof: int, nq: int = 4) -> np.ndarray:
+    """Consistent nodal forces (N) of a uniform pressure (MPa) on the reference surface.
+
+    The traction is −p·n (n outward), i.e. a positive pressure pushes into the body.
+    """
+    s, N, w, Xq = surface.quadrature(nq)
+    f = np.zeros(ndof)
+    for c in range(2):
+        vals = -pressure * thickness * np.einsum("in,fn,f->fi", N, w, surface.normal[c])
+        np.add.at(f, surface.dofs[c].T.ravel(), vals.ravel())
+    return f

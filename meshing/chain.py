@@ -151,3 +151,24 @@ def polar_angle(xy) -> np.ndarray:
     """Polar angle from +Y towards +X (rad), in (−π, π]."""
     xy = np.asarray(xy, dtype=float)
     return np.arctan2(xy[..., 0], xy[..., 1])
+
+
+def fillet_between(c1, r1: float, s1: int, c2, r2: float, s2: int, rf: float, near) -> tuple:
+    """A fillet circle of radius ``rf`` tangent to two circles.
+
+    ``s = +1``: the fillet lies outside that circle (external tangency, centre at distance r + rf);
+    ``s = −1``: inside it (internal tangency, distance r − rf). Of the two solutions the one
+    whose centre is nearest the point ``near`` is taken. Returns (centre, tangent point on circle 1,
+    tangent point on circle 2), or None if no such circle exists.
+    """
+    c1, c2 = np.asarray(c1, float), np.asarray(c2, float)
+    d1, d2 = r1 + s1 * rf, r2 + s2 * rf
+    if d1 <= 0 or d2 <= 0:
+        return None
+    pts = circle_intersections(c1, d1, c2, d2)
+    if len(pts) == 0:
+        return None
+    c = pts[int(np.argmin(np.linalg.norm(pts - np.asarray(near, float), axis=1)))]
+    t1 = c1 + r1 * (c - c1) / np.linalg.norm(c - c1)
+    t2 = c2 + r2 * (c - c2) / np.linalg.norm(c - c2)
+    return c, t1, t2

@@ -172,9 +172,26 @@ def fs_tooth(case: Case, source: str = "") -> FSTooth:
     root_half = float(polar_angle(Tr))
     half_pitch = math.pi / zf
     if root_half >= half_pitch * (1 - 1e-6):
-        raise CaseError("dca.root_fillet", rf, "adjacent teeth overlap at the root: the fillet reaches "
-                        f"the root circle at {math.degrees(root_half):.4f}°, beyond half the pitch "
-                        f"{math.degrees(half_pitch):.4f}°", source)
+        raise CaseError("dca.root_fillet", rf, "the root fillet does not fit: fillets of adjacent teeth "
+                        f"overlap (this one reaches the root circle at {math.degrees(root_half):.4f}°, "
+                        f"beyond half the pitch {math.degrees(half_pitch):.4f}°); the largest root "
+                        f"fillet that fits this tooth is {max_root_fillet(case):.4f} mm", source)
     return FSTooth(zf=zf, r_m=r_m, r_bore=r_bore, r_root=r_root, r_tip=r_tip, fillet=rf, convex=convex,
                    line=line, concave=concave, root_fillet=fillet, tip_half_angle=tip_half,
                    root_half_angle=root_half)
+
+
+def max_root_fillet(case: Case) -> float:
+    """Largest root fillet radius (mm) that fits: tangent to the concave arc, the root circle and
+    the tooth-space axis (where the fillets of two adjacent teeth would meet)."""
+    from scipy.optimize import brentq
+
+    fl = DCAFlank.from_case(case)
+    r_root = case.r_m + fl.y_root
+    cf = fl.Cf + np.array([0.0, case.r_m])
+    a = math.pi / case.gear.zf
+    e = np.array([math.sin(a), math.cos(a)])
+    f = lambda r: float(np.linalg.norm((r_root + r) * e - cf)) - (fl.rho_f - r)  # noqa: E731
+    if f(0.0) >= 0:
+        return 0.0
+    return brentq(f, 0.0, fl.rho_f, xtol=1e-12)

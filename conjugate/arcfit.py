@@ -1,0 +1,263 @@
+"""Fit a manufacturable CS flank (concave arc – straight line – convex arc) to conjugate points.
+
+Frame S2 (mm): origin at the gear centre, Y2 on the tooth-space axis; the points are the
+right side of the CS tooth space (x2 > 0), running from the tooth-space bottom (large y2)
+towards the CS tooth tip (small y2).
+
+The fitted flank is a G1 chain, parametrised so that tangency holds by construction:
+
+    T  = (xT, yT)                       concave/line tangent point
+    d  = (cos α, sin α)                 line direction, pointing from the bottom towards the tip
+    n  = (d_y, −d_x)                    unit normal towards the tooth space (free side)
+    V  = T + L·d                        line/convex tangent point, L ≥ 0 (L = 0: arcs joined directly)
+    Cc = T + ρc·n                       concave-arc centre (in the tooth space)
+    Cv = V − ρv·n                       convex-arc centre (in the CS material)
+
+The signed deviation of a point q (positive = q lies in the tooth space, i.e. the fitted CS
+flank leaves clearance there) is exact for points near the chain: with t = (q − T)·d,
+t < 0 → ρc − |q − Cc|, 0 ≤ t ≤ L → (q − T)·n, t > L → |q − Cv| − ρv (the normals at T
+and V bound the pieces' neighbourhoods because the chain is G1).
+
+Two fits (both scipy): ``lsq`` – plain least squares of the signed deviations
+(``least_squares``); ``clearance`` – the same objective subject to deviation ≥ 0 at every
+conjugate point (``SLSQP``), so the fitted CS material never cuts the envelope of the FS
+tooth at a conjugate point: the backlash is then ≥ 0 and bounded by the largest deviation.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import optimize
+
+UM = 1e-3  # one micrometre in mm
+
+
+@dataclass(frozen=True)
+class FlankFit:
+    """A fitted concave–line–convex flank in S2 (mm, rad). See the module docstring."""
+
+    xT: float
+    yT: float
+    alpha: float
+    L: float
+    rho_c: float
+    rho_v: float
+
+    @classmethod
+    def from_vector(cls, v) -> "FlankFit":
+        return cls(*(float(x) for x in v))
+
+    def vector(self) -> np.ndarray:
+        return np.array([self.xT, self.yT, self.alpha, self.L, self.rho_c, self.rho_v])
+
+    @property
+    def T(self) -> np.ndarray:
+        return np.array([self.xT, self.yT])
+
+    @property
+    def d(self) -> np.ndarray:
+        return np.array([math.cos(self.alpha), math.sin(self.alpha)])
+
+    @property
+    def n(self) -> np.ndarray:
+        d = self.d
+        return np.array([d[1], -d[0]])
+
+    @property
+    def V(self) -> np.ndarray:
+        return self.T + self.L * self.d
+
+    @property
+    def Cc(self) -> np.ndarray:
+        return self.T + self.rho_c * self.n
+
+    @property
+    def Cv(self) -> np.ndarray:
+        return self.V - self.rho_v * self.n
+
+    def piece_of(self, q: np.ndarray) -> np.ndarray:
+        """Which piece each point projects to: 2 concave, 1 line, 0 convex (FS-style ids)."""
+        t = (np.asarray(q) - self.T) @ self.d
+        return np.where(t < 0, 2, np.where(t <= self.L, 1, 0))
+
+    def deviation(self, q: np.ndarray) -> np.ndarray:
+        """Signed distance of points q (..., 2) from the chain (mm); > 0 in the tooth space."""
+        return _deviation(self.vector(), np.asarray(q, dtype=float))
+
+
+def _deviation(v: np.ndarray, q: np.ndarray) -> np.ndarray:
+    xT, yT, al, L, rc, rv = v
+    d = np.array([math.cos(al), math.sin(al)])
+    n = np.array([d[1], -d[0]])
+    T = np.array([xT, yT])
+    rel = q - T
+    t = rel @ d
+    cc = T + rc * n
+    cv = T + L * d - rv * n
+    dc = rc - np.linalg.norm(q - cc, axis=-1)
+    dl = rel @ n
+    dv = np.linalg.norm(q - cv, axis=-1) - rv
+    return np.where(t < 0, dc, np.where(t <= L, dl, dv))
+
+
+# ---------------------------------------------------------------------------- initial guess
+def circle_fit(q: np.ndarray) -> tuple[np.ndarray, float]:
+    """Algebraic (Kåsa) circle through points q (n, 2): centre, radius (mm)."""
+    x, y = q[:, 0], q[:, 1]
+    x0, y0 = x.mean(), y.mean()
+    A = np.column_stack([2 * (x - x0), 2 * (y - y0), np.ones_like(x)])
+    b = (x - x0) ** 2 + (y - y0) ** 2
+    (cx, cy, c), *_ = np.linalg.lstsq(A, b, rcond=None)
+    return np.array([cx + x0, cy + y0]), float(math.sqrt(c + cx**2 + cy**2))
+
+
+def split_by_curvature(q: np.ndarray, window: int = 5) -> tuple[int, int]:
+    """Indices (i0, i1) such that q[:i0] turn one way (concave), q[i1:] the other (convex).
+
+    q must be ordered along the flank (bottom → tip). The turning of chords ``window`` points
+    apart is classified as concave (> 0: turning towards the tooth space), straight or convex;
+    a straight middle stretch (|turn| below 5 % of the median) becomes the initial line.
+    """
+    n = len(q)
+    w = max(1, min(window, (n - 1) // 4))
+    a, b, c = q[:-2 * w], q[w:-w], q[2 * w:]
+    u, v = b - a, c - b
+    cross = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
+    k = 2 * cross / (np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1) * np.linalg.norm(c - a, axis=1))
+    # going down the right flank, the concave arc (centre on the free side) turns clockwise here:
+    # its free-side normal n = (d_y, −d_x) is d turned by −90°. Concave: cross < 0.
+    conc = k < 0
+    if conc.all() or (~conc).all():
+        raise ValueError("the conjugate points do not change curvature: cannot split them into a "
+                         "concave and a convex arc")
+    thr = 0.05 * np.median(np.abs(k))
+    first_cvx = int(np.argmax(~conc & (np.abs(k) > thr)))
+    last_conc = int(len(k) - 1 - np.argmax((conc & (np.abs(k) > thr))[::-1]))
+    i0 = min(last_conc, first_cvx) + w
+    i1 = max(first_cvx, last_conc) + w
+    return max(i0, 3), min(max(i1, i0), n - 3)
+
+
+def initial_guess(q: np.ndarray) -> np.ndarray:
+    """Starting chain from separate circle fits of the concave and convex stretches."""
+    i0, i1 = split_by_curvature(q)
+    cc, rc = circle_fit(q[:i0])
+    cv, rv = circle_fit(q[i1:])
+    # the line: direction from the end of the concave stretch to the start of the convex one
+    pa, pb = q[i0 - 1], q[min(i1, len(q) - 1)]
+    if np.linalg.norm(pb - pa) < 1e-9:
+        pb = q[min(i1 + 2, len(q) - 1)]
+    dvec = (pb - pa) / np.linalg.norm(pb - pa)
+    al = math.atan2(dvec[1], dvec[0])
+    n = np.array([dvec[1], -dvec[0]])
+    T = cc - rc * n
+    L = max(float((cv + rv * n - T) @ dvec), 0.0)
+    return np.array([T[0], T[1], al, L, rc, rv])
+
+
+# ---------------------------------------------------------------------------- fit
+@dataclass(frozen=True)
+class FitResult:
+    """A flank fit and its residuals (deviations in µm, positive = clearance)."""
+
+    fit: FlankFit
+    mode: str
+    deviation_um: np.ndarray
+    pieces: np.ndarray          # 2 concave, 1 line, 0 convex: the piece each point projects to
+    lsq: FlankFit               # the unconstrained least-squares fit (for comparison)
+    lsq_deviation_um: np.ndarray
+    iterations: int
+
+    @property
+    def max_um(self) -> float:
+        return float(np.abs(self.deviation_um).max())
+
+    @property
+    def rms_um(self) -> float:
+        return float(np.sqrt(np.mean(self.deviation_um**2)))
+
+
+_SCALE = np.array([UM, UM, 1e-3, UM, UM, UM])  # µm for lengths, mrad for the angle
+
+
+def fit_flank(q: np.ndarray, mode: str = "clearance", x0: np.ndarray | None = None) -> FitResult:
+    """Fit the concave–line–convex chain to ordered points q (n, 2) in S2 (mm).
+
+    Parameters
+    ----------
+    q : conjugate points of the right CS flank, ordered bottom → tip (mm)
+    mode : "lsq" (least squares) or "clearance" (least squares with deviation ≥ 0 everywhere)
+    x0 : optional starting parameters (xT, yT, α, L, ρc, ρv)
+
+    Raises ValueError when the optimiser does not converge (message carries its status).
+    """
+    if mode not in ("lsq", "clearance"):
+        raise ValueError(f"fit mode must be 'lsq' or 'clearance', got {mode!r}")
+    q = np.asarray(q, dtype=float)
+    if q.ndim != 2 or q.shape[1] != 2 or len(q) < 12:
+        raise ValueError(f"need at least 12 points of shape (n, 2), got {q.shape}")
+    v0 = initial_guess(q) if x0 is None else np.asarray(x0, dtype=float)
+
+    def res(z):  # deviations in µm as a function of scaled offsets
+        return _deviation(v0 + z * _SCALE, q) / UM
+
+    lb = np.full(6, -np.inf)
+    lb[3] = -v0[3] / UM  # L >= 0
+    lb[4], lb[5] = (1e-3 - v0[4]) / UM, (1e-3 - v0[5]) / UM
+    z0 = np.clip(np.zeros(6), lb, np.inf)
+    ls = optimize.least_squares(res, z0, bounds=(lb, np.full(6, np.inf)), xtol=1e-14, ftol=1e-14,
+                                gtol=1e-14, max_nfev=20000)
+    if ls.status <= 0:
+        raise ValueError(f"least-squares arc fit did not converge: {ls.message} (cost {ls.cost:.3g} µm²)")
+    z_lsq = ls.x
+    lsq = FlankFit.from_vector(v0 + z_lsq * _SCALE)
+    d_lsq = res(z_lsq)
+    if mode == "lsq":
+        return FitResult(lsq, mode, d_lsq, lsq.piece_of(q), lsq, d_lsq, int(ls.nfev))
+
+    # clearance: start from the lsq fit shifted to the free side by its worst cut, then SLSQP
+    z_start = z_lsq.copy()
+    shift = max(0.0, -d_lsq.min()) + 1e-3
+    # moving T along −n by `shift` µm with both radii adjusted keeps the chain's shape and
+    # moves every point's deviation up by `shift`
+    nvec = lsq.n
+    z_start[0] -= shift * nvec[0]
+    z_start[1] -= shift * nvec[1]
+    z_start[4] += shift
+    z_start[5] -= shift
+    z_start = np.maximum(z_start, lb)
+    hist = []
+
+    def obj(z):
+        r = res(z)
+        return float(r @ r)
+
+    def jac(z):
+        return 2 * res(z) @ _fd_jac(res, z)
+
+    cons = {"type": "ineq", "fun": res, "jac": lambda z: _fd_jac(res, z)}
+    out = optimize.minimize(obj, z_start, jac=jac, method="SLSQP", constraints=[cons],
+                            bounds=list(zip(lb, [None] * 6)),
+                            options={"maxiter": 500, "ftol": 1e-12},
+                            callback=lambda z: hist.append(obj(z)))
+    d = res(out.x)
+    # SLSQP status 8 ("positive directional derivative in line search") means it cannot
+    # improve further at double precision; accept it only when the objective has stagnated.
+    stalled = out.status == 8 and len(hist) >= 3 and np.ptp(hist[-3:]) <= 1e-8 * max(hist[-1], 1e-30)
+    if not (out.success or stalled) or d.min() < -1e-6:
+        raise ValueError(f"clearance arc fit did not converge: {out.message}; min deviation "
+                         f"{d.min():.3g} µm; objective history {hist[-10:]}")
+    fit = FlankFit.from_vector(v0 + out.x * _SCALE)
+    return FitResult(fit, mode, d, fit.piece_of(q), lsq, d_lsq, int(out.nit))
+
+
+def _fd_jac(f, z, h: float = 1e-4) -> np.ndarray:
+    """Central-difference Jacobian of f at z (6 parameters, scaled units)."""
+    cols = []
+    for i in range(len(z)):
+        e = np.zeros_like(z)
+        e[i] = h
+        cols.append((f(z + e) - f(z - e)) / (2 * h))
+    return np.column_stack(cols)

@@ -1,0 +1,279 @@
+"""The complete CS tooth space as an exact chain of lines and arcs (frame S2, mm, rad).
+
+One CS pitch, from S2 angle −π/zc to +π/zc (S2 angles from +Y2 towards +X2):
+tip circle (left CS tooth, from its middle) → tip fillet → left flank (convex arc, line,
+concave arc) → bottom fillet → tooth-space bottom circle → bottom fillet → right flank
+(concave arc, line, convex arc) → tip fillet → tip circle to the middle of the right CS tooth.
+The flanks come from :class:`conjugate.arcfit.FlankFit`; the bottom and tip circles give the
+radial clearance ``c_tip`` to the FS tip and root at the major axis:
+
+    R_bottom = a + y_tip + c_tip,   R_tip = a + y_root + c_tip
+
+(a: semi-major axis of the neutral curve; y_tip, y_root: FS tip / root heights in S1). The
+fillets (radius ``fillet``) are tangent to their two neighbours, so the chain is exactly G1:
+the bottom fillet's centre lies in the tooth space (|F| = R_bottom − f, |F − Cc| = ρc − f),
+the tip fillet's centre in the CS material (|F| = R_tip + f, |F − Cv| = ρv − f).
+Walking the chain in its order, the tooth space (free side) is on the right.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .arcfit import FlankFit
+from .curves import Arc, Line, Piece
+
+PIECE_NAMES_RIGHT = ("bottom_fillet", "concave", "line", "convex", "tip_fillet", "tip")
+
+
+def _wrap(a):
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+def _ang(v) -> float:
+    return math.atan2(v[1], v[0])
+
+
+def short_arc(center, radius, p_from, p_to) -> Arc:
+    """The shorter arc of the circle (center, radius) from the direction of p_from to that of p_to."""
+    c = np.asarray(center, dtype=float)
+    a0 = _ang(np.asarray(p_from) - c)
+    a1 = a0 + float(_wrap(_ang(np.asarray(p_to) - c) - a0))
+    return Arc((float(c[0]), float(c[1])), float(radius), a0, a1)
+
+
+def reversed_piece(pc: Piece) -> Piece:
+    if isinstance(pc, Line):
+        return Line(pc.p1, pc.p0)
+    return Arc(pc.center, pc.radius, pc.theta1, pc.theta0)
+
+
+def tangent_at(pc: Piece, end: int) -> np.ndarray:
+    """Unit tangent in the piece's running direction at its start (end=0) or end (end=1)."""
+    if isinstance(pc, Line):
+        d = np.subtract(pc.p1, pc.p0)
+        return d / np.linalg.norm(d)
+    th = pc.theta0 if end == 0 else pc.theta1
+    s = np.sign(pc.theta1 - pc.theta0)
+    return s * np.array([-math.sin(th), math.cos(th)])
+
+
+def circle_intersections(c1, r1, c2, r2) -> np.ndarray:
+    """The two intersection points (2, 2) of circles (c1, r1) and (c2, r2); ValueError if none."""
+    c1, c2 = np.asarray(c1, float), np.asarray(c2, float)
+    d = np.linalg.norm(c2 - c1)
+    if d == 0 or d > r1 + r2 or d < abs(r1 - r2):
+        raise ValueError("circles do not intersect")
+    a = (r1**2 - r2**2 + d**2) / (2 * d)
+    h = math.sqrt(max(r1**2 - a**2, 0.0))
+    e = (c2 - c1) / d
+    m = c1 + a * e
+    perp = np.array([-e[1], e[0]])
+    return np.stack([m + h * perp, m - h * perp])
+
+
+def _fillet(C_flank, rho, R, f, inside_space: bool, near) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Fillet of radius f tangent to the flank circle (C_flank, rho) and the circle (O, R).
+
+    inside_space: True for the bottom fillet (centre in the tooth space, internally tangent to
+    both circles), False for the tip fillet (centre in the material: internally tangent to the
+    convex flank circle, externally to the tip circle). Returns (centre, point on the flank
+    circle, point on the (O, R) circle); of the two solutions the one whose flank point lies
+    nearest (in angle about C_flank) to ``near`` is taken.
+    """
+    RR = R - f if inside_space else R + f
+    cands = circle_intersections((0.0, 0.0), RR, C_flank, rho - f)
+    a_near = _ang(np.asarray(near) - C_flank)
+    best = min(cands, key=lambda F: abs(float(_wrap(_ang(F - C_flank) - a_near))))
+    u = (best - C_flank) / np.linalg.norm(best - C_flank)
+    on_flank = C_flank + rho * u
+    on_circle = R * best / np.linalg.norm(best)
+    return best, on_flank, on_circle
+
+
+def _tip_end_margin(fit: FlankFit, zc: int, R: float, f: float) -> float:
+    """S2-angle margin (rad) between the tip fillet's end on the tip circle R and the tooth middle."""
+    try:
+        _, _, on_circle = _fillet(fit.Cv, fit.rho_v, R, f, False, fit.V)
+    except ValueError:
+        return -np.inf
+    return _ang(on_circle) - (math.pi / 2 - math.pi / zc)
+
+
+def tip_radius(fit: FlankFit, zc: int, r_nominal: float, f: float) -> float:
+    """CS tip-circle radius: the nominal one (clearance c_tip) if the convex arc reaches it inside
+    the tooth; otherwise the smallest larger radius at which the tip fillet still ends inside the
+    tooth (margin 0: a fully rounded CS tip), found by a scan and bisection to 1e-12 mm.
+
+    A convex arc whose circle stays outside the nominal tip circle, or that meets it beyond the
+    tooth middle, cannot be cut at r_nominal: the CS tooth is then shorter (more clearance).
+    """
+    if _tip_end_margin(fit, zc, r_nominal, f) > 0:
+        return r_nominal
+    lo = max(r_nominal, float(np.linalg.norm(fit.Cv)) - fit.rho_v)
+    grid = lo + np.linspace(0.0, 2 * fit.rho_v, 4001)[1:]
+    m = np.array([_tip_end_margin(fit, zc, R, f) for R in grid])
+    ok = np.nonzero(m > 0)[0]
+    if len(ok) == 0:
+        raise ValueError("no CS tip circle fits: the convex arc never ends inside the CS tooth")
+    i = ok[0]
+    a, b = (grid[i - 1] if i else lo), grid[i]
+    for _ in range(200):
+        mid = 0.5 * (a + b)
+        a, b = (a, mid) if _tip_end_margin(fit, zc, mid, f) > 0 else (mid, b)
+        if b - a < 1e-12:
+            break
+    return float(b)
+
+
+@dataclass(frozen=True)
+class CSToothSpace:
+    """One CS tooth space (S2, mm): fitted flank, clearance circles and fillets.
+
+    Attributes
+    ----------
+    fit : the right flank (concave–line–convex) in S2; the left flank is its mirror
+    zc : CS teeth (the chain spans S2 angles −π/zc … +π/zc)
+    r_bottom, r_tip : tooth-space bottom and CS tip circle radii (mm)
+    fillet : fillet radius (mm)
+    method, case_name : provenance labels
+    pieces : the chain (built in ``__post_init__``), left tip middle → right tip middle
+    names : a name for each piece
+    """
+
+    fit: FlankFit
+    zc: int
+    r_bottom: float
+    r_tip: float
+    fillet: float
+    method: str = ""
+    case_name: str = ""
+    pieces: tuple[Piece, ...] = field(default=(), compare=False)
+    names: tuple[str, ...] = field(default=(), compare=False)
+
+    def __post_init__(self):
+        pieces, names = self._build()
+        object.__setattr__(self, "pieces", pieces)
+        object.__setattr__(self, "names", names)
+
+    # ------------------------------------------------------------ construction
+    @classmethod
+    def from_case(cls, case, fit: FlankFit, method: str = "") -> "CSToothSpace":
+        from .dca import DCAFlank
+
+        fl = DCAFlank.from_case(case)
+        c, f, zc = case.cs_profile.c_tip, case.cs_profile.fillet, case.gear.zc
+        r_tip = tip_radius(fit, zc, case.a + fl.y_root + c, f)
+        return cls(fit=fit, zc=zc, r_bottom=case.a + fl.y_tip + c, r_tip=r_tip, fillet=f, method=method,
+                   case_name=case.name)
+
+    def _build(self) -> tuple[tuple[Piece, ...], tuple[str, ...]]:
+        ft, f = self.fit, self.fillet
+        if not (ft.rho_c > f and ft.rho_v > f):
+            raise ValueError(f"fillet radius {f} mm must be smaller than both fitted radii "
+                             f"(concave {ft.rho_c:.4f}, convex {ft.rho_v:.4f} mm)")
+        T, V, Cc, Cv = ft.T, ft.V, ft.Cc, ft.Cv
+        try:
+            Fb, kb_fl, kb_c = _fillet(Cc, ft.rho_c, self.r_bottom, f, True, T)
+        except ValueError:
+            raise ValueError(f"the concave arc (centre {Cc}, radius {ft.rho_c:.4f}) cannot be filleted to the "
+                             f"bottom circle R = {self.r_bottom:.4f} mm") from None
+        try:
+            Ft, kt_fl, kt_c = _fillet(Cv, ft.rho_v, self.r_tip, f, False, V)
+        except ValueError:
+            raise ValueError(f"the convex arc (centre {Cv}, radius {ft.rho_v:.4f}) cannot be filleted to the "
+                             f"tip circle R = {self.r_tip:.4f} mm") from None
+        th_b = _ang(kb_c)
+        th_t = _ang(kt_c)
+        th_mid = math.pi / 2 - math.pi / self.zc
+        if not th_t >= th_mid:
+            raise ValueError(f"the CS tooth is too thin: the tip fillet ends at S2 angle "
+                             f"{math.degrees(math.pi / 2 - th_t):.4f}° beyond the tooth middle "
+                             f"{180 / self.zc:.4f}°")
+        if not th_b < math.pi / 2:
+            raise ValueError("the bottom fillet crosses the tooth-space axis Y2")
+        right: list[Piece] = [short_arc(Fb, f, kb_c, kb_fl), short_arc(Cc, ft.rho_c, kb_fl, T)]
+        names = ["bottom_fillet", "concave"]
+        if ft.L > 0:
+            right.append(Line((float(T[0]), float(T[1])), (float(V[0]), float(V[1]))))
+            names.append("line")
+        right += [short_arc(Cv, ft.rho_v, V, kt_fl), short_arc(Ft, f, kt_fl, kt_c)]
+        names += ["convex", "tip_fillet"]
+        if (th_t - th_mid) * self.r_tip > 1e-9:   # else: fully rounded tip, the fillet ends on the middle
+            right.append(Arc((0.0, 0.0), self.r_tip, th_t, th_mid))
+            names.append("tip")
+        left = [reversed_piece(p.mirrored()) for p in reversed(right)]
+        bottom = Arc((0.0, 0.0), self.r_bottom, math.pi - th_b, th_b)
+        pieces = tuple(left) + (bottom,) + tuple(right)
+        all_names = tuple("left_" + n for n in reversed(names)) + ("bottom",) + tuple("right_" + n for n in names)
+        return pieces, all_names
+
+    # ------------------------------------------------------------ queries
+    def g1_defect(self) -> tuple[float, float]:
+        """Largest gap (mm) and tangent-angle jump (rad) between consecutive pieces."""
+        gaps, kinks = [], []
+        for a, b in zip(self.pieces[:-1], self.pieces[1:]):
+            gaps.append(float(np.hypot(*np.subtract(a.p1, b.p0))))
+            ta, tb = tangent_at(a, 1), tangent_at(b, 0)
+            kinks.append(abs(math.atan2(ta[0] * tb[1] - ta[1] * tb[0], ta @ tb)))
+        return max(gaps), max(kinks)
+
+    def sample(self, ds: float = 0.0005) -> dict[str, np.ndarray]:
+        """Dense samples: arc length s (mm), x2, y2 (mm), piece index; spacing ≤ ds."""
+        out_s, out_p, out_i = [], [], []
+        s0 = 0.0
+        for k, pc in enumerate(self.pieces):
+            n = max(2, int(math.ceil(pc.length / ds)) + 1)
+            s = np.linspace(0.0, pc.length, n)
+            if k:
+                s = s[1:]
+            out_s.append(s0 + s)
+            out_p.append(pc.point(s))
+            out_i.append(np.full(len(s), k))
+            s0 += pc.length
+        xy = np.concatenate(out_p)
+        return {"s": np.concatenate(out_s), "x2": xy[:, 0], "y2": xy[:, 1], "piece": np.concatenate(out_i)}
+
+    # ------------------------------------------------------------ JSON
+    def to_json(self) -> dict:
+        """Parameters and the explicit pieces (the ``tooth_space`` block of cs_profile.json)."""
+        def pc(p, name):
+            if isinstance(p, Line):
+                return {"name": name, "type": "line", "p0": list(p.p0), "p1": list(p.p1)}
+            return {"name": name, "type": "arc", "center": list(p.center), "radius": p.radius,
+                    "theta0": p.theta0, "theta1": p.theta1}
+        return {
+            "method": self.method, "case_name": self.case_name, "zc": self.zc,
+            "r_bottom_mm": self.r_bottom, "r_tip_mm": self.r_tip, "fillet_mm": self.fillet,
+            "flank": {"xT": self.fit.xT, "yT": self.fit.yT, "alpha_rad": self.fit.alpha, "L_mm": self.fit.L,
+                      "rho_concave_mm": self.fit.rho_c, "rho_convex_mm": self.fit.rho_v},
+            "pieces": [pc(p, n) for p, n in zip(self.pieces, self.names)],
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "CSToothSpace":
+        fl = d["flank"]
+        ts = cls(fit=FlankFit(fl["xT"], fl["yT"], fl["alpha_rad"], fl["L_mm"], fl["rho_concave_mm"],
+                              fl["rho_convex_mm"]),
+                 zc=int(d["zc"]), r_bottom=d["r_bottom_mm"], r_tip=d["r_tip_mm"], fillet=d["fillet_mm"],
+                 method=d.get("method", ""), case_name=d.get("case_name", ""))
+        stored = d.get("pieces")
+        if stored is not None:  # the rebuilt chain must be the stored one
+            mine = ts.to_json()["pieces"]
+            def flat(pc):
+                return np.hstack([np.ravel(v) for k, v in sorted(pc.items()) if k not in ("name", "type")])
+            if len(mine) != len(stored) or any(
+                    a["type"] != b["type"] or not np.allclose(flat(a), flat(b), rtol=0, atol=1e-12)
+                    for a, b in zip(mine, stored)):
+                raise ValueError("stored tooth-space pieces do not match the ones rebuilt from its parameters")
+        return ts
+
+    @classmethod
+    def from_json(cls, path: str | Path) -> "CSToothSpace":
+        """Read results/<case>/<method>/cs_profile.json (its ``tooth_space`` block)."""
+        d = json.loads(Path(path).read_text())
+        return cls.from_dict(d["tooth_space"] if "tooth_space" in d else d)

@@ -1,0 +1,244 @@
+"""Incremental Newton solver for linear elastic bodies in frictionless contact.
+
+Each increment at pseudo-time t solves R(q) = Tᵀ(K u − f_c(u)) − f_ext(t) + C_qᵀ μ = 0,
+C_q q + t·C u_D = 0, with u = T q + t·u_D, by Newton on the saddle system
+
+    [Tᵀ(K + K_c)T   C_qᵀ] [Δq]   [−R]
+    [C_q            0   ] [μ ] = [−r_c]
+
+(consistent tangent, active set re-evaluated every iteration, backtracking line search on the
+residual norm). Around Newton, Uzawa updates of the contact multipliers (λ ← p) run until the
+largest penetration is below ``max_penetration``; if an update does not at least halve the
+penetration, the penalty is raised ×10 (adaptive penalty). An increment that fails is halved and
+retried up to ``max_cutbacks`` times; then :class:`StepFailed` is raised with the residual history.
+"""
+from __future__ import annotations
+
+import copy
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+from scipy import sparse
+from scipy.sparse import linalg as spla
+
+from .constraints import DofMap
+from .contact import ContactPair
+
+
+class StepFailed(RuntimeError):
+    """A step could not be completed; ``history`` holds every attempt's residuals."""
+
+    def __init__(self, step: str, t: float, history: list[dict]):
+        self.step, self.t, self.history = step, t, history
+        last = history[-1] if history else {}
+        res = ", ".join(f"{r:.3e}" for r in last.get("residuals", [])[-8:])
+        super().__init__(f"step '{step}' failed at t = {t:.6g} after cut-backs; last residuals: [{res}]"
+                         f"; reason: {last.get('reason', '?')}")
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Solver settings: relative force tolerance, penetration (mm), iteration limits."""
+
+    rtol: float = 1e-8
+    max_penetration: float = 0.05e-3
+    max_newton: int = 30
+    max_uzawa: int = 25
+    max_cutbacks: int = 4
+    line_search: int = 6
+
+
+@dataclass
+class Step:
+    """A load step: pseudo-time 0 → 1 in ``increments``.
+
+    ``apply(t)`` sets the state of rigid masters for pseudo-time t and returns f_ext (nq,) in the
+    q space; ``u_D_scale(t)`` scales the prescribed displacements; ``on_start(t, u, pairs)`` may
+    switch contact pairs on at the start of an increment.
+    """
+
+    name: str
+    increments: int
+    apply: Callable[[float], np.ndarray]
+    u_D_scale: Callable[[float], float] = lambda t: 0.0
+    on_start: Callable | None = None
+
+
+@dataclass
+class Problem:
+    K: sparse.csr_matrix
+    dofmap: DofMap
+    pairs: list[ContactPair]
+    settings: Settings = Settings()
+    q: np.ndarray = None
+    mu: np.ndarray = None
+    stats: dict = field(default_factory=lambda: {"factorizations": 0, "newton_iterations": 0,
+                                                   "solve_time_s": 0.0, "contact_time_s": 0.0})
+
+    def __post_init__(self):
+        self.KT = (self.dofmap.T.T @ self.K @ self.dofmap.T).tocsr()
+        self.Cq = self.dofmap.Cq()
+        nc = self.Cq.shape[0]
+        # scale the constraint rows to the stiffness so that the saddle system is well balanced
+        dmax = float(np.abs(self.KT.diagonal()).max())
+        cmax = float(abs(self.Cq).max()) if nc else 1.0
+        self.cscale = dmax / cmax if nc else 1.0
+        if self.q is None:
+            self.q = np.zeros(self.dofmap.nq)
+        if self.mu is None:
+            self.mu = np.zeros(nc)
+        self.uD_t = 0.0
+
+    # ------------------------------------------------------------------ state
+    def u(self, q=None) -> np.ndarray:
+        return self.dofmap.T @ (self.q if q is None else q) + self.uD_t * self.dofmap.u_D
+
+    def snapshot(self):
+        return (self.q.copy(), self.mu.copy(), self.uD_t,
+                [(p.lam.copy(), p.eps.copy(), p.candidate.copy(), p.enabled) for p in self.pairs])
+
+    def restore(self, snap):
+        self.q, self.mu, self.uD_t = snap[0].copy(), snap[1].copy(), snap[2]
+        for p, (lam, eps, cand, en) in zip(self.pairs, snap[3]):
+            p.lam, p.eps, p.candidate, p.enabled = lam.copy(), eps.copy(), cand.copy(), en
+
+    def states(self, u):
+        t0 = time.perf_counter()
+        st = [p.evaluate(u) for p in self.pairs]
+        self.stats["contact_time_s"] += time.perf_counter() - t0
+        return st
+
+    def residual(self, q, mu, f_ext, with_tangent=False):
+        u = self.u(q)
+        st = self.states(u)
+        fc = np.zeros(self.K.shape[0])
+        Kc = None
+        for p, s in zip(self.pairs, st):
+            f, k = p.forces_and_tangent(s)
+            fc += f
+            if with_tangent:
+                Kc = k if Kc is None else Kc + k
+        T = self.dofmap.T
+        Ku = self.K @ u
+        R = T.T @ (Ku - fc) - f_ext + self.cscale * (self.Cq.T @ mu)
+        rc = self.cscale * (self.Cq @ q + self.uD_t * (self.dofmap.C @ self.dofmap.u_D))
+        ref = max(np.linalg.norm(Ku), np.linalg.norm(f_ext), np.linalg.norm(fc), 1e-30)
+        return R, rc, ref, st, Kc
+
+    # ------------------------------------------------------------------ one increment
+    def newton(self, f_ext: np.ndarray, rec: dict) -> bool:
+        s = self.settings
+        T = self.dofmap.T
+        nq, nc = self.dofmap.nq, self.Cq.shape[0]
+        res_hist = rec.setdefault("residuals", [])
+        for it in range(s.max_newton):
+            R, rc, ref, st, Kc = self.residual(self.q, self.mu, f_ext, with_tangent=True)
+            norm = np.sqrt(np.linalg.norm(R) ** 2 + np.linalg.norm(rc) ** 2)
+            res_hist.append(norm / ref)
+            if not np.isfinite(norm):
+                rec["reason"] = "non-finite residual"
+                return False
+            if norm <= s.rtol * ref:
+                rec["iterations"] = rec.get("iterations", 0) + it
+                return True
+            Kt = self.KT if Kc is None else (self.KT + T.T @ Kc @ T)
+            A = sparse.bmat([[Kt, self.cscale * self.Cq.T], [self.cscale * self.Cq, None]], format="csc") \
+                if nc else Kt.tocsc()
+            t0 = time.perf_counter()
+            try:
+                lu = spla.splu(A, permc_spec="COLAMD") if nc else \
+                    spla.splu(A, permc_spec="MMD_AT_PLUS_A")
+                # the multiplier unknown is μ_new (not an increment)
+                rhs = -np.concatenate([R - self.cscale * (self.Cq.T @ self.mu), rc])
+                sol = lu.solve(rhs)
+            except RuntimeError as exc:
+                rec["reason"] = f"singular tangent ({exc})"
+                return False
+            self.stats["factorizations"] += 1
+            self.stats["solve_time_s"] += time.perf_counter() - t0
+            self.stats["newton_iterations"] += 1
+            dq, mu_new = sol[:nq], sol[nq:]
+            if not np.all(np.isfinite(dq)):
+                rec["reason"] = "singular tangent (non-finite update)"
+                return False
+            dmu = mu_new - self.mu
+            alpha, best = 1.0, None
+            for _ in range(s.line_search):
+                R1, rc1, _, _, _ = self.residual(self.q + alpha * dq, self.mu + alpha * dmu, f_ext)
+                n1 = np.sqrt(np.linalg.norm(R1) ** 2 + np.linalg.norm(rc1) ** 2)
+                if best is None or n1 < best[1]:
+                    best = (alpha, n1)
+                if n1 <= (1 - 1e-4 * alpha) * norm:
+                    break
+                alpha *= 0.5
+            alpha = best[0] if best[1] < norm else 1.0
+            self.q = self.q + alpha * dq
+            self.mu = self.mu + alpha * dmu
+        rec["iterations"] = rec.get("iterations", 0) + s.max_newton
+        rec["reason"] = f"Newton did not converge in {s.max_newton} iterations"
+        return False
+
+    def increment(self, f_ext: np.ndarray, rec: dict) -> bool:
+        """Newton + Uzawa at fixed load until residual and penetration are converged."""
+        s = self.settings
+        pen_prev = np.inf
+        rec["penetration_mm"] = []
+        for k in range(s.max_uzawa):
+            if not self.newton(f_ext, rec):
+                return False
+            st = self.states(self.u())
+            pen = max([p.penetration(x) for p, x in zip(self.pairs, st)] + [0.0])
+            rec["penetration_mm"].append(pen)
+            rec["uzawa"] = k + 1
+            if pen <= s.max_penetration:
+                return True
+            for p, x in zip(self.pairs, st):
+                p.uzawa(x)
+                if pen > 0.5 * pen_prev:
+                    p.eps = p.eps * 10.0
+            pen_prev = pen
+        rec["reason"] = f"penetration {pen:.3e} mm > {s.max_penetration:.3e} mm after {s.max_uzawa} Uzawa updates"
+        return False
+
+    # ------------------------------------------------------------------ a step
+    def run_step(self, step: Step) -> list[dict]:
+        """Run a step from t = 0 to 1; returns the increment records; raises StepFailed."""
+        s = self.settings
+        t, dt0 = 0.0, 1.0 / step.increments
+        dt, cuts = dt0, 0
+        records, failed = [], []
+        while t < 1.0 - 1e-12:
+            t1 = min(1.0, t + dt)
+            snap = self.snapshot()
+            rec = {"step": step.name, "t": t1, "dt": t1 - t, "cutbacks": cuts}
+            t0 = time.perf_counter()
+            self.uD_t = step.u_D_scale(t1)
+            f_ext = step.apply(t1)
+            if step.on_start is not None:
+                step.on_start(t1, self.u(), self.pairs)
+            ok = self.increment(f_ext, rec)
+            rec["time_s"] = time.perf_counter() - t0
+            if ok:
+                records.append(rec)
+                t = t1
+                dt = min(dt0, 2 * dt) if cuts else dt
+                continue
+            failed.append(rec)
+            self.restore(snap)
+            step.apply(t)
+            cuts += 1
+            if cuts > s.max_cutbacks:
+                raise StepFailed(step.name, t1, records + failed)
+            dt *= 0.5
+        return records
+
+    # ------------------------------------------------------------------ reports
+    def reaction_rows(self) -> dict[str, float]:
+        """Generalised reaction of every constraint row (N, or N·mm for rotations)."""
+        return {n: float(-self.cscale * m) for n, m in zip(self.dofmap.row_names, self.mu)}
+
+    def constraint_reaction_vector(self) -> np.ndarray:
+        """Nodal reaction forces of the multiplier rows (N), in the full DOF space."""
+        return -self.cscale * (self.dofmap.C.T @ self.mu)

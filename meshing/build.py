@@ -1,0 +1,187 @@
+"""Mesh one design: checks, gmsh, statistics, side files, pictures.
+
+``mesh_design(case, tooth_space, out_dir)`` writes into ``out_dir`` (normally
+``results/<case>/<method>/mesh/``): ``model.msh`` (gmsh 4.1, linear triangles),
+``teeth.json`` (tooth index → angle and curve tags), ``assembly.png``, ``closeup.png`` and
+last ``quality.json`` (its presence means the stage finished). Every geometric check runs
+before gmsh is called; the quality thresholds (``mesh.min_angle_deg``, ``mesh.max_aspect``)
+are checked before the mesh file is put in place.
+"""
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from casefile import Case
+from casefile.output import atomic_path, provenance, write_json
+from conjugate.curves import sample_chain
+from conjugate.kinematics import Ellipse
+
+from . import quality as q
+from .cs_geometry import CSRing
+from .fs_geometry import FSTooth, fs_tooth
+from .interference import assembly_poses, check_interference
+from .loader import load
+from .model import build_and_mesh
+from .sizes import MeshSizes, sizes_for
+
+CAM_SPLINES = 8          # the cam contour: 8 splines (split on the axes and diagonals)
+CAM_POINTS = 160         # exact points per spline
+
+
+class MeshQualityError(ValueError):
+    """The mesh breaks a quality threshold."""
+
+
+def cam_points(case: Case) -> list[np.ndarray]:
+    """The cam contour (inward parallel curve of the neutral ellipse at t/2) as CAM_SPLINES arrays."""
+    ell = Ellipse.inextensible(case.r_m, case.a)
+    out = []
+    for k in range(CAM_SPLINES):
+        phi = np.linspace(2 * np.pi * k / CAM_SPLINES, 2 * np.pi * (k + 1) / CAM_SPLINES, CAM_POINTS + 1)
+        out.append(ell.contour(phi, offset=case.gear.t / 2.0))
+    return out
+
+
+def cam_area(case: Case) -> float:
+    """Exact area of the cam (mm²): parallel curve at inward distance d of a convex curve whose
+    curvature radius exceeds d encloses π·a·b − d·P + π·d² (Steiner)."""
+    ell = Ellipse.inextensible(case.r_m, case.a)
+    d = case.gear.t / 2.0
+    return math.pi * ell.a * ell.b - d * ell.perimeter() + math.pi * d * d
+
+
+def sector_distance(theta: float) -> float:
+    """Angular distance (rad) from the nearer major-axis direction (+Y or −Y)."""
+    return abs((theta + math.pi / 2) % math.pi - math.pi / 2)
+
+
+def engaged_predicate(case: Case):
+    lim = math.radians(case.mesh.engagement_deg)
+    z = {"fs": case.gear.zf, "cs": case.gear.zc}
+
+    def engaged(lp) -> bool:
+        return sector_distance(2 * math.pi * lp.tooth / z[lp.group[:2]]) <= lim + 1e-12
+    return engaged
+
+
+def prepare(case: Case, tooth_space, what: str = "") -> tuple[FSTooth, CSRing, dict]:
+    """All geometric checks (before gmsh): FS tooth, CS ring, assembly overlap."""
+    fs = fs_tooth(case)
+    cs = CSRing.from_tooth_space(tooth_space, case)
+    ov = check_interference(case, fs, cs, what)
+    return fs, cs, {"max_depth_um": ov.max_depth_mm * 1e3, "fs_tooth": ov.fs_tooth, "cs_space": ov.cs_space}
+
+
+def _teeth_json(case, fs_ring, fs_tags, cs_ring, cs_tags, engaged, built) -> dict:
+    def teeth(ring, tags, z):
+        out = {}
+        for lp, tag in zip(ring, tags):
+            d = out.setdefault(lp.tooth, {"index": lp.tooth, "angle_deg": 360.0 * lp.tooth / z,
+                                          "engaged": engaged(lp), "curves": {}})
+            d["curves"][lp.role] = {"tag": int(tag), "group": lp.group}
+        return [out[k] for k in sorted(out)]
+
+    return {
+        "convention": ("global frame: gear centre at the origin, mm; WG angle φ2 = 0: cam major axis, FS "
+                       "tooth 0 axis and CS tooth-space 0 axis on +Y. Tooth k axis at polar angle "
+                       "angle_deg = 360·k/z measured from +Y towards +X (clockwise seen with X right, Y up; "
+                       "the sense of conjugate.kinematics.rotate). FS roles: left_*/right_* with x < 0 / "
+                       "x > 0 in the tooth frame; 'root' is the root-circle arc after tooth k (towards "
+                       "tooth k+1). CS roles: piece names of the tooth-space chain (left tip middle → "
+                       "right tip middle)."),
+        "fs": {"z": case.gear.zf, "teeth": teeth(fs_ring, fs_tags, case.gear.zf)},
+        "cs": {"z": case.gear.zc, "spaces": teeth(cs_ring, cs_tags, case.gear.zc)},
+        "physical_groups": built.group_tags,
+        "surfaces": built.surfaces,
+    }
+
+
+def mesh_design(case: Case, tooth_space, out_dir: str | Path, method: str = "", level: str | None = None,
+                pictures: bool = True) -> dict:
+    """Mesh the FS, CS and cam of one design into ``out_dir``; returns the quality summary."""
+    t0 = time.perf_counter()
+    out_dir = Path(out_dir)
+    fs, cs, overlap = prepare(case, tooth_space, f"{method}: " if method else "")
+    sizes: MeshSizes = sizes_for(case, fs.root_fillet.length, level)
+    engaged = engaged_predicate(case)
+    fs_ring, cs_ring = fs.ring(), cs.ring()
+    t1 = time.perf_counter()
+    with atomic_path(out_dir / "model.msh") as tmp:
+        built = build_and_mesh(str(tmp), fs_ring, fs.r_bore, cs_ring, cs.outer_radius, cam_points(case), sizes,
+                               engaged)
+        t2 = time.perf_counter()
+        mesh, _ = load(tmp)
+        summary = summarize(case, mesh, fs, cs, sizes)
+        bad = [f"{b}: min angle {s['min_angle_deg']:.2f}° < mesh.min_angle_deg = {case.mesh.min_angle_deg}°"
+               for b, s in summary["bodies"].items() if s["min_angle_deg"] < case.mesh.min_angle_deg]
+        bad += [f"{b}: aspect ratio {s['max_aspect']:.2f} > mesh.max_aspect = {case.mesh.max_aspect}"
+                for b, s in summary["bodies"].items() if s["max_aspect"] > case.mesh.max_aspect]
+        if summary["rim_min_elements"] < 4:
+            bad.append(f"fs: only {summary['rim_min_elements']} elements through the rim (need >= 4)")
+        if bad:
+            raise MeshQualityError("mesh quality check failed (" + (method or "design") + ", level "
+                                   + sizes.level + "): " + "; ".join(bad))
+    t3 = time.perf_counter()
+    write_json(out_dir / "teeth.json", _teeth_json(case, fs_ring, built.fs_curves, cs_ring, built.cs_curves,
+                                                   engaged, built))
+    if pictures:
+        from .plots import assembly_png, closeup_png
+
+        assembly_png(mesh, out_dir / "assembly.png", f"{case.name} {method}: FS, CS and cam meshes "
+                     f"({sizes.level})")
+        beta, p = assembly_poses(case, fs.zf)
+        outline = sample_chain(tuple(fs.outline_s1()), 0.005)
+        c, s = math.cos(beta[0]), math.sin(beta[0])
+        ass = np.stack([c * outline[:, 0] + s * outline[:, 1], -s * outline[:, 0] + c * outline[:, 1]], -1) + p[0]
+        y0 = fs.r_bore - 0.1
+        closeup_png(mesh, out_dir / "closeup.png", (-1.3, 1.3, y0, cs.radii()[1] + 0.6), ass,
+                    f"{case.name} {method}: FS tooth 0 / CS tooth space 0 on the major axis (as meshed)")
+    t4 = time.perf_counter()
+    summary["assembly_overlap"] = overlap
+    summary["timings_s"] = {"checks": t1 - t0, "gmsh": t2 - t1, "statistics": t3 - t2, "pictures": t4 - t3,
+                            "total": t4 - t0}
+    summary["method"] = method
+    summary["provenance"] = provenance(case)
+    write_json(out_dir / "quality.json", summary)
+    return summary
+
+
+def summarize(case: Case, mesh, fs: FSTooth, cs: CSRing, sizes: MeshSizes) -> dict:
+    """Counts, angles, aspect ratios, exact vs meshed areas, node-on-curve distances, rim layers."""
+    bodies = {n: q.body_stats(mesh, n) for n in ("fs", "cs", "cam")}
+    exact = {"fs": fs.area(), "cs": cs.area(), "cam": cam_area(case)}
+    for n, b in bodies.items():
+        b["exact_area_mm2"] = exact[n]
+        b["area_rel_error"] = (b["area_mm2"] - exact[n]) / exact[n]
+    fs_pitch = [pc for pc, _, _ in fs.pitch()]
+    on_curve = {}
+    for grp, pieces, z in (("fs_flanks", fs_pitch, fs.zf), ("fs_root_fillets", fs_pitch, fs.zf),
+                           ("fs_tips", fs_pitch, fs.zf), ("fs_roots", fs_pitch, fs.zf),
+                           ("cs_flanks", cs.pieces, cs.zc), ("cs_fillets", cs.pieces, cs.zc),
+                           ("cs_tips", cs.pieces, cs.zc), ("cs_bottoms", cs.pieces, cs.zc)):
+        nodes = q.boundary_nodes(mesh, grp)
+        on_curve[grp] = {"max_node_distance_mm": float(q.node_distance_to_ring(mesh.p[:, nodes].T, pieces, z).max()),
+                         "max_sagitta_mm": q.max_sagitta(mesh, grp, pieces, z),
+                         "facets": int(len(mesh.boundaries[grp]))}
+    for grp, r in (("fs_bore", fs.r_bore), ("cs_outer", cs.outer_radius)):
+        nodes = q.boundary_nodes(mesh, grp)
+        on_curve[grp] = {"max_node_distance_mm": float(np.abs(np.hypot(*mesh.p[:, nodes]) - r).max()),
+                         "facets": int(len(mesh.boundaries[grp]))}
+    return {
+        "level": sizes.level,
+        "sizes_mm": sizes.to_dict(),
+        "engagement_deg": case.mesh.engagement_deg,
+        "bodies": bodies,
+        "total": {"elements": int(mesh.t.shape[1]), "nodes": int(mesh.p.shape[1])},
+        "boundary_on_exact_curves": on_curve,
+        "rim_min_elements": q.rim_elements(mesh, fs.r_bore, fs.r_root),
+        "thresholds": {"min_angle_deg": case.mesh.min_angle_deg, "max_aspect": case.mesh.max_aspect},
+        "fs_geometry": {"r_bore": fs.r_bore, "r_root": fs.r_root, "r_tip": fs.r_tip, "root_fillet": fs.fillet,
+                        "tip_half_angle_deg": math.degrees(fs.tip_half_angle),
+                        "root_half_angle_deg": math.degrees(fs.root_half_angle)},
+        "cs_geometry": {"r_min": cs.radii()[0], "r_max": cs.radii()[1], "outer_radius": cs.outer_radius},
+    }

@@ -1,0 +1,95 @@
+"""Does the CS ring overlap the flexspline in the assembled state (φ2 = 0)? Checked before gmsh.
+
+Assembly pose of FS tooth k (precise, inextensible kinematics, WG at φ2 = 0): the tooth's
+undeformed angle φ = 2πk/zf is rolled onto the neutral ellipse, s(φ1) = r_m·φ; its origin
+is p = r(φ1)·(sin φ1, cos φ1) and its axis turned by β = φ1 + μ, μ = −atan(ṙ/r)
+(``spec/conjugate.md``). A tooth point r1 (S1) sits at R(β)·r1 + p in S2.
+
+The FS outline of every tooth (flanks, tip, fillets, sampled every 2 µm, exact points) is
+mapped so, folded into its CS tooth space, and its depth inside the CS material measured:
+the distance to the exact tooth-space chain (analytic per piece), counted where the point
+is not in the tooth-space air region. A depth above ``mesh.interference_tol_um`` is an error.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+
+from casefile import Case
+from conjugate.curves import sample_chain
+from conjugate.kinematics import Ellipse
+
+from .chain import distance_to_chain, polar_angle, rot
+from .cs_geometry import CSRing
+from .fs_geometry import FSTooth
+
+
+class InterferenceError(ValueError):
+    """The CS profile overlaps the FS at assembly."""
+
+
+@dataclass(frozen=True)
+class Overlap:
+    max_depth_mm: float       # > 0: deepest FS point inside CS material; ≤ 0: none inside
+    fs_tooth: int
+    cs_space: int
+    point: tuple[float, float]
+
+
+def assembly_poses(case: Case, zf: int) -> tuple[np.ndarray, np.ndarray]:
+    """(β, p) of every FS tooth at φ2 = 0, shapes (zf,), (zf, 2) (rad, mm)."""
+    ell = Ellipse.inextensible(case.r_m, case.a)
+    phi = 2 * np.pi * np.arange(zf) / zf
+    phi = (phi + np.pi) % (2 * np.pi) - np.pi            # (−π, π]
+    flip = np.abs(phi) > np.pi / 2                        # use the ellipse's symmetry under a half turn
+    ph = np.where(flip, phi - np.sign(phi) * np.pi, phi)
+    target = case.r_m * ph
+    x = ph.copy()
+    for _ in range(40):                                   # Newton on s(φ1) = r_m φ, ds/dφ1 = √(r² + ṙ²)
+        r, rd = ell.radius(x, 1)
+        dx = (ell.arc_length(x) - target) / np.sqrt(r * r + rd * rd)
+        x -= dx
+        if np.max(np.abs(dx)) < 1e-15:
+            break
+    r, rd = ell.radius(x, 1)
+    beta = x - np.arctan(rd / r)
+    p = r[:, None] * np.stack([np.sin(x), np.cos(x)], -1)
+    beta = np.where(flip, beta + np.pi, beta)
+    p = np.where(flip[:, None], -p, p)
+    return beta, p
+
+
+def overlap(case: Case, fs: FSTooth, cs: CSRing, ds: float = 0.002) -> Overlap:
+    """Deepest penetration of the assembled FS outline into the CS material (mm)."""
+    pts1 = sample_chain(tuple(fs.outline_s1()), ds)                         # (n, 2) in S1
+    beta, p = assembly_poses(case, fs.zf)
+    c, s = np.cos(beta)[:, None], np.sin(beta)[:, None]
+    g = np.stack([c * pts1[:, 0] + s * pts1[:, 1], -s * pts1[:, 0] + c * pts1[:, 1]], -1) + p[:, None, :]
+    pitch = 2 * np.pi / cs.zc
+    j = np.rint(polar_angle(g) / pitch).astype(int)
+    cth, sth = np.cos(-j * pitch), np.sin(-j * pitch)
+    loc = np.stack([cth * g[..., 0] + sth * g[..., 1], -sth * g[..., 0] + cth * g[..., 1]], -1)
+    chain = sample_chain(cs.pieces, 0.001)
+    air = shapely.Polygon(np.vstack([[0.0, 0.0], chain]))
+    in_air = shapely.contains_xy(air, loc[..., 0], loc[..., 1])
+    r = np.hypot(loc[..., 0], loc[..., 1])
+    d = distance_to_chain(cs.pieces, loc)
+    depth = np.where(in_air | (r > cs.outer_radius), -d, d)
+    k, i = np.unravel_index(int(np.argmax(depth)), depth.shape)
+    return Overlap(float(depth[k, i]), int(k), int(j[k, i] % cs.zc), (float(g[k, i, 0]), float(g[k, i, 1])))
+
+
+def check_interference(case: Case, fs: FSTooth, cs: CSRing, what: str = "") -> Overlap:
+    """Raise :class:`InterferenceError` if the FS overlaps the CS at assembly beyond the tolerance."""
+    ov = overlap(case, fs, cs)
+    tol = case.mesh.interference_tol_um * 1e-3
+    if ov.max_depth_mm > tol:
+        raise InterferenceError(
+            f"{what}CS profile intersects the FS at assembly (φ2 = 0): FS tooth {ov.fs_tooth} lies "
+            f"{ov.max_depth_mm * 1e3:.3f} µm inside CS tooth space {ov.cs_space} at "
+            f"({ov.point[0]:.4f}, {ov.point[1]:.4f}) mm; accepted overlap is "
+            f"mesh.interference_tol_um = {case.mesh.interference_tol_um} µm")
+    return ov

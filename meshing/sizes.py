@@ -1,0 +1,66 @@
+"""Element sizes of a mesh level, and the case keys that override them (mm).
+
+A level fixes a target size on the engaged flanks, a number of elements along each engaged
+root fillet, sizes for the other teeth, the FS rim, the CS far field and the cam, and the
+largest chord sagitta accepted on any small arc (flanks, fillets): an arc of radius ρ gets
+at most h = √(8·ρ·sag), so a linear boundary edge deviates from the exact arc by ≤ sag.
+The sagitta bound keeps the meshed area and the contact surfaces exact to well below the
+sub-micrometre backlash the FEA resolves. Explicit ``[mesh]`` keys (non-zero) replace the
+level's values; ``h_rim`` is always capped at t/4 (at least 4 elements through the rim).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+from casefile import Case
+
+# per level: h_flank (mm), fillet elements, h_tooth (mm), rim divisions, h_cs_max, h_cam (mm), sag (µm)
+LEVELS = {
+    "coarse": dict(h_flank=0.05, fillet_div=2, h_tooth=0.10, rim_div=4, h_cs_max=1.2, h_cam=0.5, sag_um=0.5),
+    "default": dict(h_flank=0.025, fillet_div=4, h_tooth=0.06, rim_div=5, h_cs_max=0.8, h_cam=0.4,
+                    sag_um=0.1),
+    "fine": dict(h_flank=0.012, fillet_div=8, h_tooth=0.04, rim_div=7, h_cs_max=0.5, h_cam=0.3, sag_um=0.03),
+}
+GROWTH = 0.3      # size increase per unit distance away from a refined curve (mm/mm)
+
+
+@dataclass(frozen=True)
+class MeshSizes:
+    """Resolved sizes (mm) of one mesh; ``sag`` in mm."""
+
+    level: str
+    h_flank: float
+    h_fillet: float
+    h_tooth: float
+    h_rim: float
+    h_cs_max: float
+    h_cam: float
+    sag: float
+    growth: float = GROWTH
+
+    def arc_size(self, radius: float, h: float) -> float:
+        """The smaller of h and the sagitta-limited size √(8·ρ·sag) of an arc of that radius."""
+        return min(h, math.sqrt(8.0 * radius * self.sag))
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def sizes_for(case: Case, fillet_length: float, level: str | None = None) -> MeshSizes:
+    """Sizes of ``level`` (default: the case's ``mesh.level``) with the case's explicit overrides.
+
+    ``fillet_length`` (mm) is the arc length of one FS root fillet: the fillet gets
+    ``fillet_div`` elements along it unless ``mesh.h_fillet`` says otherwise.
+    """
+    mk = case.mesh
+    lv = LEVELS[level or mk.level]
+    t = case.gear.t
+    pick = lambda key, val: getattr(mk, key) if getattr(mk, key) > 0 else val  # noqa: E731
+    h_flank = pick("h_flank", lv["h_flank"])
+    h_fillet = pick("h_fillet", min(h_flank, fillet_length / lv["fillet_div"]))
+    h_rim = min(pick("h_rim", t / lv["rim_div"]), t / 4.0)
+    h_tooth = min(pick("h_tooth", lv["h_tooth"]), h_rim)
+    return MeshSizes(level=level or mk.level, h_flank=h_flank, h_fillet=h_fillet, h_tooth=h_tooth,
+                     h_rim=h_rim, h_cs_max=pick("h_cs_max", lv["h_cs_max"]), h_cam=pick("h_cam", lv["h_cam"]),
+                     sag=pick("sag_um", lv["sag_um"]) * 1e-3)

@@ -1,0 +1,98 @@
+"""Case loading: the reference case resolves; malformed or unphysical cases fail clearly."""
+import re
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from casefile import CaseError, case_hash, load_case, load_case_dict
+
+ROOT = Path(__file__).resolve().parent.parent
+BASE = tomllib.loads((ROOT / "cases" / "dca160.toml").read_text())
+
+
+def variant(edit):
+    import copy
+
+    d = copy.deepcopy(BASE)
+    edit(d)
+    return d
+
+
+def setk(section, key, value):
+    def f(d):
+        d[section][key] = value
+    return f
+
+
+def delk(section, key):
+    def f(d):
+        del d[section][key]
+    return f
+
+
+BAD = [
+    # (id, edit, key named in the message, words of the rule)
+    ("unknown-top", lambda d: d.update(gears={}), "gears", "unknown top-level key"),
+    ("unknown-key", setk("gear", "module", 0.3), "gear.module", "unknown key"),
+    ("missing-section", lambda d: d.pop("dca"), "dca", "required"),
+    ("missing-key", delk("gear", "zf"), "gear.zf", "required"),
+    ("type-str", setk("gear", "m", "0.3175"), "gear.m", "must be a number"),
+    ("type-bool", setk("gear", "zf", True), "gear.zf", "must be an integer"),
+    ("type-float-for-int", setk("gear", "zf", 160.0), "gear.zf", "must be an integer"),
+    ("negative-module", setk("gear", "m", -0.3), "gear.m", "> 0"),
+    ("zc-not-greater", setk("gear", "zc", 158), "gear.zc", "greater than gear.zf"),
+    ("zc-odd-difference", setk("gear", "zc", 161), "gear.zc", "even"),
+    ("w0-zero", setk("gear", "w0_star", 0.0), "gear.w0_star", "> 0"),
+    ("rim-zero", setk("gear", "t", 0), "gear.t", "> 0"),
+    ("delta-range", setk("dca", "delta", 50.0), "dca.delta", "[0, 45)"),
+    ("convex-too-small", setk("dca", "rho_a", 0.1), "dca.rho_a", "reach the tip line"),
+    ("concave-too-small", setk("dca", "rho_f", 0.1), "dca.rho_f", "reach the root line"),
+    ("A-above-tip", setk("dca", "hla", 0.4), "dca.hla", "below the tip line"),
+    ("F-below-root", setk("dca", "hlf", 0.5), "dca.hlf", "above the root line"),
+    ("teeth-overlap", setk("dca", "sp", 0.75), "dca.sp", "overlap at the root circle"),
+    ("pointed-tip", lambda d: d["dca"].update(sp=0.2, delta=30.0, hla=0.0, rho_a=0.35), "dca.", "tip"),
+    ("bad-method", lambda d: d.setdefault("conjugate", {}).update(methods=["exact"]), "conjugate.methods",
+     "precise"),
+    ("bad-name", lambda d: d.update(name="dca 160/x"), "name", "letters, digits"),
+    ("nan", setk("gear", "m", float("nan")), "gear.m", "finite"),
+    ("huge-deformation", setk("gear", "w0_star", 20.0), "gear.w0_star", "0.2·r_m"),
+    ("section-not-table", lambda d: d.update(backlash=3), "backlash", "must be a table"),
+]
+
+
+@pytest.mark.parametrize("cid,edit,key,rule", BAD, ids=[b[0] for b in BAD])
+def test_bad_case_rejected_with_clear_message(cid, edit, key, rule):
+    with pytest.raises(CaseError) as ei:
+        load_case_dict(variant(edit), source=f"{cid}.toml")
+    msg = str(ei.value)
+    assert f"'{key}" in msg, msg            # names the key ...
+    assert rule in msg, msg                 # ... and the rule it breaks
+    assert msg.startswith(f"{cid}.toml: case key")
+    assert re.search(r"= .+:", msg)          # ... and shows the value
+
+
+def test_at_least_fifteen_bad_cases():
+    assert len(BAD) >= 15
+
+
+def test_reference_case_resolves(case160):
+    assert case160.name == "dca160"
+    assert case160.a == pytest.approx(25.0625)
+    assert case160.cs_profile.c_tip == pytest.approx(0.05 * 0.3175)     # "0.05*m" default resolved
+
+
+def test_bad_toml_and_missing_file(tmp_path):
+    p = tmp_path / "x.toml"
+    p.write_text("name = 'x'\n[gear\n")
+    with pytest.raises(CaseError, match="not valid TOML"):
+        load_case(p)
+    with pytest.raises(CaseError, match="does not exist"):
+        load_case(tmp_path / "nope.toml")
+
+
+def test_hash_is_stable_and_sensitive():
+    a = load_case_dict(variant(lambda d: None))
+    b = load_case_dict(variant(lambda d: None))
+    c = load_case_dict(variant(setk("dca", "sp", 0.6101)))
+    assert case_hash(a) == case_hash(b) != case_hash(c)
