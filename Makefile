@@ -16,12 +16,17 @@ export OMP_NUM_THREADS ?= 1
 RES := results/$(case)
 CASEFILE := cases/$(case).toml
 CASE_SRC := $(wildcard casefile/*.py)
-CONJ_SRC := $(CASE_SRC) $(wildcard conjugate/*.py)
+CONJ_SRC := $(CASE_SRC) $(addprefix conjugate/,__main__.py curves.py dca.py kinematics.py envelope.py \
+	branches.py zones.py solver.py output.py plots.py)
 
-.PHONY: all run conjugate test bench clean venv
+.PHONY: all run conjugate test bench clean venv study-run regress-update
 .DEFAULT_GOAL := all
 
+ifdef study
+all: study-run
+else
 all: run
+endif
 
 $(STAMP): requirements.lock pyproject.toml
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -40,6 +45,21 @@ $(CONJ_OUT): $(CASEFILE) $(CONJ_SRC) | $(STAMP)
 conjugate: $(STAMP) $(CONJ_OUT)
 
 # >>> PROFILE-BACKLASH (CS arc fit, tooth space, DXF, no-load backlash: issue 3)
+PROFILE_SRC := $(CASE_SRC) conjugate/arcfit.py conjugate/toothspace.py conjugate/cs_profile.py \
+	conjugate/dxf.py conjugate/curves.py conjugate/dca.py
+BACKLASH_SRC := $(PROFILE_SRC) conjugate/distance.py conjugate/backlash.py conjugate/backlash_stage.py \
+	conjugate/kinematics.py
+PROFILE_OUT := $(RES)/profile.stamp
+BACKLASH_OUT := $(RES)/backlash.stamp
+$(PROFILE_OUT): $(CONJ_OUT) $(CASEFILE) $(PROFILE_SRC) | $(STAMP)
+	$(PY) -m conjugate.cs_profile $(CASEFILE) --out results
+	@touch $@
+$(BACKLASH_OUT): $(PROFILE_OUT) $(CASEFILE) $(BACKLASH_SRC) | $(STAMP)
+	$(PY) -m conjugate.backlash_stage $(CASEFILE) --out results
+	@touch $@
+.PHONY: profile backlash
+profile: $(STAMP) $(PROFILE_OUT)
+backlash: $(STAMP) $(BACKLASH_OUT)
 # <<< PROFILE-BACKLASH
 
 # >>> MESH (gmsh meshes of FS, CS, cam: issue 4)
@@ -48,7 +68,18 @@ conjugate: $(STAMP) $(CONJ_OUT)
 # >>> FEA (contact FEA: issue 5)
 # <<< FEA
 
-run: conjugate
+# ---------------------------------------------------------------- comparison, the whole job
+COMPARE_OUT := $(RES)/comparison.json
+$(COMPARE_OUT): $(CONJ_OUT) $(BACKLASH_OUT) $(FEA_OUT) pipeline/compare.py pipeline/metrics.py | $(STAMP)
+	$(PY) -m pipeline.compare $(CASEFILE) --out results > /dev/null
+	@echo "[compare] $(RES)/comparison.md"
+
+run: $(STAMP) $(COMPARE_OUT)
+	@$(PY) -m pipeline.summary $(CASEFILE) --out results
+
+# ---------------------------------------------------------------- studies (make study=NAME)
+study-run: $(STAMP)
+	$(PY) -m pipeline.study $(study) $(if $(scheduler),--scheduler $(scheduler)) $(if $(workers),--workers $(workers))
 
 # ---------------------------------------------------------------- tests, benchmarks
 test: $(STAMP)

@@ -113,15 +113,15 @@ def circle_fit(q: np.ndarray) -> tuple[np.ndarray, float]:
     return np.array([cx + x0, cy + y0]), float(math.sqrt(c + cx**2 + cy**2))
 
 
-def split_by_curvature(q: np.ndarray, window: int = 5) -> tuple[int, int]:
+def split_by_curvature(q: np.ndarray, window: int | None = None) -> tuple[int, int]:
     """Indices (i0, i1) such that q[:i0] turn one way (concave), q[i1:] the other (convex).
 
-    q must be ordered along the flank (bottom → tip). The turning of chords ``window`` points
+    q must be ordered along the flank (bottom → tip). The turning of chords ``window`` points (default n/25, robust to sub-µm noise)
     apart is classified as concave (> 0: turning towards the tooth space), straight or convex;
     a straight middle stretch (|turn| below 5 % of the median) becomes the initial line.
     """
     n = len(q)
-    w = max(1, min(window, (n - 1) // 4))
+    w = max(1, min(window or max(5, n // 25), (n - 1) // 4))
     a, b, c = q[:-2 * w], q[w:-w], q[2 * w:]
     u, v = b - a, c - b
     cross = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
@@ -182,7 +182,8 @@ class FitResult:
 _SCALE = np.array([UM, UM, 1e-3, UM, UM, UM])  # µm for lengths, mrad for the angle
 
 
-def fit_flank(q: np.ndarray, mode: str = "clearance", x0: np.ndarray | None = None) -> FitResult:
+def fit_flank(q: np.ndarray, mode: str = "clearance", x0: np.ndarray | None = None,
+              keep_out: np.ndarray | None = None) -> FitResult:
     """Fit the concave–line–convex chain to ordered points q (n, 2) in S2 (mm).
 
     Parameters
@@ -190,6 +191,9 @@ def fit_flank(q: np.ndarray, mode: str = "clearance", x0: np.ndarray | None = No
     q : conjugate points of the right CS flank, ordered bottom → tip (mm)
     mode : "lsq" (least squares) or "clearance" (least squares with deviation ≥ 0 everywhere)
     x0 : optional starting parameters (xT, yT, α, L, ρc, ρv)
+    keep_out : optional (m, 2) points that take no part in the objective but must also keep
+        deviation ≥ 0 in "clearance" mode (e.g. the trace of the FS tip corner, which bounds the
+        swept region beyond a zone's end; see conjugate.cs_profile.corner_trace)
 
     Raises ValueError when the optimiser does not converge (message carries its status).
     """
@@ -237,16 +241,29 @@ def fit_flank(q: np.ndarray, mode: str = "clearance", x0: np.ndarray | None = No
     def jac(z):
         return 2 * res(z) @ _fd_jac(res, z)
 
-    cons = {"type": "ineq", "fun": res, "jac": lambda z: _fd_jac(res, z)}
+    qc = q if keep_out is None or len(keep_out) == 0 else np.concatenate([q, np.asarray(keep_out, float)])
+
+    def cres(z):
+        return _deviation(v0 + z * _SCALE, qc) / UM
+
+    # start feasible for the keep-out points too
+    shift2 = max(0.0, -cres(z_start).min())
+    if shift2 > 0:
+        z_start[0] -= (shift2 + 1e-3) * nvec[0]
+        z_start[1] -= (shift2 + 1e-3) * nvec[1]
+        z_start[4] += shift2 + 1e-3
+        z_start[5] -= shift2 + 1e-3
+    cons = {"type": "ineq", "fun": cres, "jac": lambda z: _fd_jac(cres, z)}
     out = optimize.minimize(obj, z_start, jac=jac, method="SLSQP", constraints=[cons],
                             bounds=list(zip(lb, [None] * 6)),
                             options={"maxiter": 500, "ftol": 1e-12},
                             callback=lambda z: hist.append(obj(z)))
     d = res(out.x)
+    dc = cres(out.x)
     # SLSQP status 8 ("positive directional derivative in line search") means it cannot
     # improve further at double precision; accept it only when the objective has stagnated.
-    stalled = out.status == 8 and len(hist) >= 3 and np.ptp(hist[-3:]) <= 1e-8 * max(hist[-1], 1e-30)
-    if not (out.success or stalled) or d.min() < -1e-6:
+    stalled = out.status == 8 and len(hist) >= 3 and np.ptp(hist[-3:]) <= 1e-5 * max(hist[-1], 1e-30)
+    if not (out.success or stalled) or dc.min() < -1e-6:
         raise ValueError(f"clearance arc fit did not converge: {out.message}; min deviation "
                          f"{d.min():.3g} µm; objective history {hist[-10:]}")
     fit = FlankFit.from_vector(v0 + out.x * _SCALE)

@@ -47,9 +47,38 @@ def load_conjugate_points(path: str | Path) -> np.ndarray:
     return q[np.argsort(-q[:, 1], kind="stable")]
 
 
+def corner_trace(case, method: str, n: int = 9001) -> np.ndarray:
+    """S2 path (n, 2) of the right flank's FS tip corner for x ∈ [0°, 90°], by the method's own
+    kinematics: beyond a zone's tip end the swept region is bounded by this path, not by the
+    flank envelope, so a fitted CS must not cut it either (mm)."""
+    from .dca import DCAFlank
+    from .kinematics import Kinematics, rotate
+
+    fl = DCAFlank.from_case(case)
+    mo = Kinematics.from_case(case, method)(np.radians(np.linspace(0.0, 90.0, n)))
+    return rotate(mo.beta, fl.point(np.zeros(n))) + mo.p
+
+
+def keep_out_points(case, method: str, q: np.ndarray, band_mm: float = 0.02) -> np.ndarray:
+    """Tip-corner trace points near the flank: within ``band_mm`` of the conjugate points' y2 range
+    and no further than ``band_mm`` in x2 from the nearest conjugate point's x2 (the rest is far
+    from the fitted arcs and cannot be cut)."""
+    tr = corner_trace(case, method)
+    y_lo, y_hi = q[:, 1].min() - 0.1, q[:, 1].max()
+    tr = tr[(tr[:, 1] >= y_lo) & (tr[:, 1] <= y_hi)]
+    if len(tr) == 0:
+        return tr
+    xi = np.interp(tr[:, 1], q[::-1, 1], q[::-1, 0])
+    return tr[np.abs(tr[:, 0] - xi) < band_mm]
+
+
 def build_profile(case, method: str, q: np.ndarray) -> tuple[FitResult, CSToothSpace]:
-    """Fit the flank to points q and build the tooth space (pure; no I/O)."""
-    fr = fit_flank(q, case.cs_profile.fit)
+    """Fit the flank to points q and build the tooth space (pure; no I/O).
+
+    In "clearance" mode the fit also keeps clear of the method's FS tip-corner trace.
+    """
+    ko = keep_out_points(case, method, q) if case.cs_profile.fit == "clearance" else None
+    fr = fit_flank(q, case.cs_profile.fit, keep_out=ko)
     return fr, CSToothSpace.from_case(case, fr.fit, method)
 
 

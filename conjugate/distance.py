@@ -36,7 +36,8 @@ LEN_TOL = 1e-13   # mm
 class Chain:
     """A chain of pieces as arrays; free side = right ("right") or left of the running direction.
 
-    Arcs: centre ac (na, 2), radius ar, angular middle amid and half-width ahalf (rad), sign asgn
+    Arcs: centre ac (na, 2), radius ar, unit vector amid (na, 2) towards the arc's angular middle,
+    ahalf = cos(half-width + ANG_TOL) (a direction v is inside the arc iff v·amid ≥ |v|·ahalf), sign asgn
     (+1: free side inside the circle, so sdf = ρ − |q − c|; −1: sdf = |q − c| − ρ).
     Lines: ends l0, l1 (nl, 2), unit free-side normal ln. Vertices: non-G1 joints and chain ends.
     """
@@ -64,8 +65,9 @@ class Chain:
                 cw = pc.theta1 < pc.theta0
                 ac.append(pc.center)
                 ar.append(pc.radius)
-                amid.append(0.5 * (pc.theta0 + pc.theta1))
-                ahalf.append(0.5 * abs(pc.theta1 - pc.theta0))
+                m = 0.5 * (pc.theta0 + pc.theta1)
+                amid.append((np.cos(m), np.sin(m)))
+                ahalf.append(np.cos(min(0.5 * abs(pc.theta1 - pc.theta0) + ANG_TOL, np.pi)))
                 asgn.append(1.0 if cw == right else -1.0)
             else:
                 t = np.subtract(pc.p1, pc.p0) / pc.length
@@ -79,7 +81,7 @@ class Chain:
                 verts.append(a.p1)
         verts.append(pieces[-1].p1)
         f = lambda x, s: np.asarray(x, dtype=float).reshape(s)  # noqa: E731
-        return cls(f(ac, (-1, 2)), f(ar, (-1,)), f(amid, (-1,)), f(ahalf, (-1,)), f(asgn, (-1,)),
+        return cls(f(ac, (-1, 2)), f(ar, (-1,)), f(amid, (-1, 2)), f(ahalf, (-1,)), f(asgn, (-1,)),
                    f(l0, (-1, 2)), f(l1, (-1, 2)), f(ln, (-1, 2)), f(verts, (-1, 2)))
 
     def posed(self, beta: np.ndarray, p: np.ndarray) -> "Chain":
@@ -95,7 +97,7 @@ class Chain:
             return np.stack([c * x[None, :, 0] + s * x[None, :, 1], -s * x[None, :, 0] + c * x[None, :, 1]], -1)
 
         P = len(beta)
-        return Chain(pt(self.ac), np.broadcast_to(self.ar, (P, len(self.ar))), self.amid[None] - beta[:, None],
+        return Chain(pt(self.ac), np.broadcast_to(self.ar, (P, len(self.ar))), vec(self.amid),
                      np.broadcast_to(self.ahalf, (P, len(self.ahalf))),
                      np.broadcast_to(self.asgn, (P, len(self.asgn))),
                      pt(self.l0), pt(self.l1), vec(self.ln), pt(self.verts))
@@ -106,16 +108,17 @@ class Chain:
         return Chain(*(b(getattr(self, k)) for k in ("ac", "ar", "amid", "ahalf", "asgn", "l0", "l1", "ln", "verts")))
 
 
-def _in_arc(v: np.ndarray, mid: np.ndarray, half: np.ndarray) -> np.ndarray:
-    th = np.arctan2(v[..., 1], v[..., 0])
-    return np.abs((th - mid + np.pi) % (2 * np.pi) - np.pi) <= half + ANG_TOL
+def _in_arc(v: np.ndarray, mid: np.ndarray, cosh: np.ndarray, norm: np.ndarray | None = None) -> np.ndarray:
+    """Direction v inside the arc (mid: unit middle direction, cosh: cos of the half-width)."""
+    dot = v[..., 0] * mid[..., 0] + v[..., 1] * mid[..., 1]
+    return dot >= (cosh if norm is None else norm * cosh)
 
 
 def _arc_sd(q, c, r, mid, half, sgn):
     """sdf of points q (P, M, K, 2) to arcs (P, 1|M, K) with range mask."""
     v = q - c
-    dist = np.hypot(v[..., 0], v[..., 1])
-    return sgn * (r - dist), _in_arc(v, mid, half)
+    dist = np.sqrt(v[..., 0] ** 2 + v[..., 1] ** 2)
+    return sgn * (r - dist), _in_arc(v, mid, half, dist)
 
 
 def _line_sd(q, l0, l1, n):

@@ -66,6 +66,7 @@ def ring(r_in: float, r_out: float, h: float, name: str = "ring", h_in: float | 
         f = gmsh.model.mesh.field
         d = f.add("Distance")
         f.setNumbers(d, "CurvesList", cin)
+        f.setNumber(d, "Sampling", 2000)
         th = f.add("Threshold")
         f.setNumber(th, "InField", d)
         f.setNumber(th, "SizeMin", h_in)
@@ -77,9 +78,10 @@ def ring(r_in: float, r_out: float, h: float, name: str = "ring", h_in: float | 
     return _finish((name,))
 
 
-def two_rings(a: float, b_in: float, b_out: float, c: float, h: float) -> Model:
+def two_rings(a: float, b_in: float, b_out: float, c: float, h: float, h_fit: float | None = None) -> Model:
     """Inner ring a < r < b_out and outer ring b_in < r < c (b_out > b_in: interference);
-    bodies ``inner``, ``outer``; curves ``inner_in``, ``inner_out``, ``outer_in``, ``outer_out``."""
+    bodies ``inner``, ``outer``; curves ``inner_in``, ``inner_out``, ``outer_in``, ``outer_out``.
+    Element size h, h_fit on the fitted surfaces."""
     _start("shrink")
     s1, i1, o1 = _ring_entities(a, b_out, h)
     s2, i2, o2 = _ring_entities(b_in, c, h)
@@ -88,6 +90,19 @@ def two_rings(a: float, b_in: float, b_out: float, c: float, h: float) -> Model:
     for n, cs in (("inner_in", i1), ("inner_out", o1), ("outer_in", i2), ("outer_out", o2)):
         gmsh.model.addPhysicalGroup(1, cs, name=n)
     gmsh.option.setNumber("Mesh.MeshSizeMax", h)
+    if h_fit is not None:
+        f = gmsh.model.mesh.field
+        d = f.add("Distance")
+        f.setNumbers(d, "CurvesList", o1 + i2)
+        f.setNumber(d, "Sampling", 2000)
+        th = f.add("Threshold")
+        f.setNumber(th, "InField", d)
+        f.setNumber(th, "SizeMin", h_fit)
+        f.setNumber(th, "SizeMax", h)
+        f.setNumber(th, "DistMin", 0.0)
+        f.setNumber(th, "DistMax", 0.5 * (c - a))
+        f.setAsBackgroundMesh(th)
+        gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
     return _finish(("inner", "outer"))
 
 
@@ -118,7 +133,7 @@ def half_disc(R: float, h_far: float, h_contact: float, zone: float) -> Model:
     f.setNumber(th, "SizeMin", h_contact)
     f.setNumber(th, "SizeMax", h_far)
     f.setNumber(th, "DistMin", zone)
-    f.setNumber(th, "DistMax", zone + 20 * h_far)
+    f.setNumber(th, "DistMax", zone + 4 * h_far)
     f.setAsBackgroundMesh(th)
     gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
     gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)

@@ -25,6 +25,7 @@ from scipy.sparse import linalg as spla
 
 from .constraints import DofMap
 from .contact import ContactPair
+from .linsolve import ReusedFactorSolver
 
 
 class StepFailed(RuntimeError):
@@ -74,7 +75,7 @@ class Problem:
     settings: Settings = Settings()
     q: np.ndarray = None
     mu: np.ndarray = None
-    stats: dict = field(default_factory=lambda: {"factorizations": 0, "newton_iterations": 0,
+    stats: dict = field(default_factory=lambda: {"newton_iterations": 0,
                                                    "solve_time_s": 0.0, "contact_time_s": 0.0})
 
     def __post_init__(self):
@@ -90,6 +91,7 @@ class Problem:
         if self.mu is None:
             self.mu = np.zeros(nc)
         self.uD_t = 0.0
+        self.lin = ReusedFactorSolver(n_mult=nc)
 
     # ------------------------------------------------------------------ state
     def u(self, q=None) -> np.ndarray:
@@ -147,16 +149,12 @@ class Problem:
             A = sparse.bmat([[Kt, self.cscale * self.Cq.T], [self.cscale * self.Cq, None]], format="csc") \
                 if nc else Kt.tocsc()
             t0 = time.perf_counter()
+            rhs = -np.concatenate([R - self.cscale * (self.Cq.T @ self.mu), rc])
             try:
-                lu = spla.splu(A, permc_spec="COLAMD") if nc else \
-                    spla.splu(A, permc_spec="MMD_AT_PLUS_A")
-                # the multiplier unknown is μ_new (not an increment)
-                rhs = -np.concatenate([R - self.cscale * (self.Cq.T @ self.mu), rc])
-                sol = lu.solve(rhs)
+                sol = self.lin.solve(A, rhs)  # the multiplier unknown is μ_new (not an increment)
             except RuntimeError as exc:
                 rec["reason"] = f"singular tangent ({exc})"
                 return False
-            self.stats["factorizations"] += 1
             self.stats["solve_time_s"] += time.perf_counter() - t0
             self.stats["newton_iterations"] += 1
             dq, mu_new = sol[:nq], sol[nq:]

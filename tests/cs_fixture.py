@@ -25,7 +25,7 @@ class FixtureToothSpace:
     labels: tuple
 
 
-def fixture_tooth_space(case, gap: float = 0.03, depth: float = 0.3, fillet: float = 0.02) -> FixtureToothSpace:
+def fixture_tooth_space(case, gap: float = 0.05, depth: float = 0.4, fillet: float = 0.02) -> FixtureToothSpace:
     fl = DCAFlank.from_case(case)
     a, zc = case.a, case.gear.zc
     sh = np.array([0.0, a])
@@ -36,6 +36,8 @@ def fixture_tooth_space(case, gap: float = 0.03, depth: float = 0.3, fillet: flo
     r_bot = a + fl.y_tip + case.cs_profile.c_tip
     r_tip = a + fl.y_tip - depth
     o = np.zeros(2)
+    if not r_tip < F[1]:
+        raise ValueError("fixture: the CS tip circle must lie below the offset line's end F (use a larger depth)")
     # bottom fillet: inside the bottom circle and inside the offset convex circle
     cb, tb_bot, tb_cvx = fillet_between(o, r_bot, -1, ca, ra, -1, fillet, near=(0.3, r_bot))
     # tip fillet: outside the CS tip circle and inside the offset concave circle

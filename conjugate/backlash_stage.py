@@ -1,0 +1,113 @@
+"""``python -m conjugate.backlash_stage CASE.toml --out results``: no-load backlash map, both designs.
+
+Reads ``results/<case>/<method>/cs_profile.json`` (the fitted tooth space of each design) and
+places every FS tooth with the exact (precise) kinematics over a full WG cycle. Writes per
+design ``backlash.json`` (statistics, provenance) and ``backlash_map.csv``; and for the case
+``backlash_map.png`` and ``backlash_hist.png``. Statistics are over the pairs in engagement
+on one side of one major axis: the tooth's φ1 lies in a conjugate zone of the precise
+kinematics (the true motion); the other three quarter-cycles are reported as a symmetry check.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from casefile import load_case
+from casefile.output import provenance, save_figure, write_csv, write_json
+
+from .backlash import backlash_map, engaged_mask, fs_tooth_pieces, statistics
+from .dca import DCAFlank
+from .distance import Chain
+from .kinematics import Ellipse
+from .toothspace import CSToothSpace
+
+
+def precise_zones(case) -> list[tuple[float, float]]:
+    """Right-flank conjugate zones (φ1, deg) of the precise kinematics."""
+    from .solver import solve
+
+    return [tuple(z.phi1_deg) for z in solve(case, "precise").zones if z.flank == "right"]
+
+
+def run_design(case, ts: CSToothSpace, zones):
+    fs = Chain.from_pieces(fs_tooth_pieces(DCAFlank.from_case(case)), "left")
+    cs = Chain.from_pieces(ts.pieces, "right")
+    ell = Ellipse.inextensible(case.r_m, case.a)
+    t0 = time.perf_counter()
+    bm = backlash_map(fs, cs, ell, case.gear.zf, case.gear.zc, case.backlash.step_deg)
+    dt = time.perf_counter() - t0
+    tol = case.backlash.contact_tol_um
+    quarters = {f"axis{ax}_{'plus' if sd > 0 else 'minus'}": statistics(bm.backlash_um[engaged_mask(bm.phi1_deg, zones, sd, ax)], tol)
+                for ax in (0, 1) for sd in (1, -1)}
+    return bm, quarters, dt
+
+
+def plots(case, maps: dict, zones, root: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import TwoSlopeNorm
+
+    fig, axs = plt.subplots(len(maps), 1, figsize=(12, 4.2 * len(maps)), squeeze=False)
+    for ax, (method, bm) in zip(axs[:, 0], maps.items()):
+        b = np.clip(bm.backlash_um, -1.0, 2.0)
+        im = ax.pcolormesh(bm.phi2_deg, bm.k, b, shading="nearest", cmap="coolwarm",
+                           norm=TwoSlopeNorm(vmin=-1.0, vcenter=0.0, vmax=2.0))
+        kk, jj = np.nonzero(bm.backlash_um < 0)
+        ax.plot(bm.phi2_deg[jj], bm.k[kk], "k.", ms=0.6, label="interference")
+        ax.set_xlabel("wave-generator angle φ2 (deg)")
+        ax.set_ylabel("FS tooth index k")
+        ax.set_title(f"{case.name}, {method} design: no-load backlash (µm, clipped to [−1, 2])")
+        ax.legend(loc="upper right", fontsize=7)
+        fig.colorbar(im, ax=ax, label="backlash (µm)")
+    save_figure(fig, root / "backlash_map.png")
+    fig, ax = plt.subplots(figsize=(8, 5))
+    for method, bm in maps.items():
+        b = bm.backlash_um[engaged_mask(bm.phi1_deg, zones, 1, 0)]
+        ax.hist(b, bins=80, alpha=0.55, label=f"{method} design (mean {b.mean():.3f} µm, std {b.std():.3f} µm)")
+    ax.axvline(0, color="k", lw=0.8)
+    ax.set_xlabel("backlash of engaged pairs, one side of the major axis (µm; < 0 interference)")
+    ax.set_ylabel("pairs (tooth × WG angle)")
+    ax.legend()
+    save_figure(fig, root / "backlash_hist.png")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m conjugate.backlash_stage", description=__doc__.splitlines()[0])
+    ap.add_argument("case")
+    ap.add_argument("--out", default="results")
+    args = ap.parse_args(argv)
+    case = load_case(args.case)
+    root = Path(args.out) / case.name
+    zones = precise_zones(case)
+    maps = {}
+    for method in case.conjugate.methods:
+        ts = CSToothSpace.from_json(root / method / "cs_profile.json")
+        bm, quarters, dt = run_design(case, ts, zones)
+        maps[method] = bm
+        st = quarters["axis0_plus"]
+        write_json(root / method / "backlash.json", {
+            **provenance(case), "design": method, "kinematics": "precise",
+            "step_deg": case.backlash.step_deg, "contact_tol_um": case.backlash.contact_tol_um,
+            "engagement": {"rule": "tooth φ1 inside a precise-kinematics conjugate zone, one side of one major axis",
+                           "zones_phi1_deg": zones},
+            "stats": st, "symmetry": quarters,
+            "all_pairs": {"min_um": float(bm.backlash_um.min()), "n_interference": int((bm.backlash_um < 0).sum()),
+                          "n_upper_bound_only": int((~bm.exact).sum())},
+            "rejected_candidates": bm.rejected, "seconds": dt})
+        kk, jj = np.meshgrid(bm.k, np.arange(len(bm.phi2_deg)), indexing="ij")
+        write_csv(root / method / "backlash_map.csv", ["k", "phi2_deg", "phi1_deg", "cs_space", "backlash_um", "exact"],
+                  [kk.ravel(), bm.phi2_deg[jj.ravel()], bm.phi1_deg.ravel(), bm.space.ravel(),
+                   bm.backlash_um.ravel(), bm.exact.ravel().astype(int)])
+        print(f"[backlash] {case.name}/{method} design: mean {st['mean_um']:.3f} max {st['max_um']:.3f} "
+              f"min {st['min_um']:.3f} std {st['std_um']:.3f} µm, contact {st['n_contact']}/{st['n_pairs']}, "
+              f"interference {st['n_interference']} ({dt:.2f} s)")
+    plots(case, maps, zones, root)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

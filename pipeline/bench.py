@@ -1,0 +1,104 @@
+"""``make bench``: timings of every stage, with the accuracy each one reached.
+
+Each stage package offers ``bench(case_path) -> dict``; this module calls the
+ones that exist, prints one table per stage, and writes ``results/bench.json``.
+Timings are wall-clock on this machine (2 cores); run with nothing else busy.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import importlib
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from casefile import load_case
+from casefile.output import library_versions, code_version, write_json
+
+
+def _best_of(fn, repeat: int = 3) -> tuple[float, object]:
+    best, out = math.inf, None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
+def bench_conjugate(case_path: str) -> dict:
+    """Conjugate stage, both methods: time (best of 3) and the accuracy reached.
+
+    Accuracy = max normalised meshing-equation residual of the reported points and the
+    largest zone-bound shift when the seeding grids are doubled (the convergence check).
+    """
+    from conjugate.envelope import Meshing
+    from conjugate.solver import solve
+
+    case = load_case(case_path)
+    solve(case, "precise")  # warm-up (imports, caches)
+    out = {}
+    for method in ("precise", "approximate"):
+        t, res = _best_of(lambda: solve(case, method))
+        mesh = Meshing(res.flank, res.kinematics, 1)
+        p = res.points()
+        resid = float(np.max(np.abs(mesh.f(p["u"], p["x"])))) if len(p["u"]) else 0.0
+        cj = dataclasses.replace(case.conjugate, n_flank=2 * case.conjugate.n_flank - 1,
+                                 n_wg=2 * case.conjugate.n_wg - 1)
+        t2, fine = _best_of(lambda: solve(dataclasses.replace(case, conjugate=cj), method), repeat=1)
+        shift = max((abs(a - b) for za, zb in zip(res.zones, fine.zones)
+                     for a, b in zip(za.x_deg, zb.x_deg)), default=float("nan"))
+        out[method] = {"seconds": t, "seconds_doubled_grid": t2, "points": int(len(p["u"])),
+                       "max_residual": resid, "bound_shift_doubled_deg": shift,
+                       "zones": [list(z.x_deg) for z in res.zones if z.flank == "right"]}
+    out["seconds_both"] = out["precise"]["seconds"] + out["approximate"]["seconds"]
+    return out
+
+
+STAGES = [
+    ("conjugate", "pipeline.bench:bench_conjugate"),
+    ("backlash", "conjugate.bench_backlash:bench"),
+    ("mesh", "meshing.bench:bench"),
+    ("fea", "fem.bench:bench"),
+    ("pipeline", "pipeline.bench_e2e:bench"),
+]
+
+
+def _load(spec: str):
+    mod, _, fn = spec.partition(":")
+    try:
+        return getattr(importlib.import_module(mod), fn)
+    except (ImportError, AttributeError):
+        return None
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m pipeline.bench")
+    ap.add_argument("--case", default="cases/dca160.toml")
+    ap.add_argument("--only", action="append", help="stage(s) to run")
+    ap.add_argument("--out", default="results/bench.json")
+    args = ap.parse_args(argv)
+    report = {"case": args.case, "code_version": code_version(), "libraries": library_versions()}
+    for name, spec in STAGES:
+        if args.only and name not in args.only:
+            continue
+        fn = _load(spec)
+        if fn is None:
+            print(f"== {name}: no bench available")
+            continue
+        print(f"== {name}", flush=True)
+        t0 = time.perf_counter()
+        res = fn(args.case)
+        res.setdefault("bench_wall_seconds", time.perf_counter() - t0)
+        report[name] = res
+        print(json.dumps(res, indent=2, default=float))
+    write_json(Path(args.out), report)
+    print(f"bench report -> {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,101 @@
+"""Key metrics of one design, read back from the stage result files.
+
+One flat dictionary per design (method), the row of a study table and the
+content that the comparison and the regression test use. Lengths mm, angles
+deg, backlash µm, stresses MPa, torque N·m. A stage whose file is absent
+contributes no keys (its stage was not run).
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+
+def _read(path: Path) -> dict | None:
+    try:
+        return json.loads(path.read_text())
+    except FileNotFoundError:
+        return None
+
+
+def _get(d: dict | None, *keys, default=None):
+    for k in keys:
+        if not isinstance(d, dict) or k not in d:
+            return default
+        d = d[k]
+    return d
+
+
+def conjugate_metrics(d: dict) -> dict[str, Any]:
+    out = {}
+    zr = [z for z in d["zones"] if z["flank"] == "right"]
+    for i, z in enumerate(zr[:2], start=1):
+        out[f"zone{i}_start_deg"], out[f"zone{i}_end_deg"] = z["x_deg"]
+    if len(zr) >= 2:
+        out["zone_gap_deg"] = zr[1]["x_deg"][0] - zr[0]["x_deg"][1]
+    out["n_zones"] = len(zr)
+    out["ellipse_b_mm"] = d["ellipse"]["b"]
+    return out
+
+
+def profile_metrics(d: dict) -> dict[str, Any]:
+    f = d.get("fit", {})
+    return {
+        "cs_rho_concave_mm": f.get("rho_concave_mm"),
+        "cs_rho_convex_mm": f.get("rho_convex_mm"),
+        "fit_dev_max_um": f.get("deviation_max_um"),
+        "fit_dev_rms_um": f.get("deviation_rms_um"),
+    }
+
+
+def backlash_metrics(d: dict) -> dict[str, Any]:
+    s = d.get("stats", {})
+    return {
+        "backlash_mean_um": s.get("mean_um"),
+        "backlash_max_um": s.get("max_um"),
+        "backlash_min_um": s.get("min_um"),
+        "backlash_std_um": s.get("std_um"),
+        "backlash_n_contact": s.get("n_contact"),
+        "backlash_n_interference": s.get("n_interference"),
+    }
+
+
+def fea_metrics(d: dict) -> dict[str, Any]:
+    """From fem's summary.json: the load step's headline numbers (and the assembly's max)."""
+    out = {}
+    for step in ("assembly", "load"):
+        st = _get(d, "steps", step)
+        if st is None:
+            continue
+        m = st.get("metrics", st)
+        out[f"{step}_fs_vm_max_mpa"] = _get(m, "fs_von_mises_max", "value")
+        out[f"{step}_cs_vm_max_mpa"] = _get(m, "cs_von_mises_max", "value")
+        if step == "load":
+            out["root_stress_max_mpa"] = _get(m, "root_stress", "max")
+            out["loaded_pairs"] = _get(m, "loaded_pairs")
+            out["peak_pressure_mpa"] = _get(m, "peak_pressure_max")
+            out["theta_cs_deg"] = _get(m, "theta_cs_deg")
+            out["torsional_stiffness_nm_per_arcmin"] = _get(m, "torsional_stiffness_nm_per_arcmin")
+            out["tip_clearance_min_um"] = _get(m, "tip_clearance_min_um")
+            out["torque_balance_rel"] = _get(m, "torque_balance_rel")
+    return out
+
+
+READERS = (
+    ("conjugate.json", conjugate_metrics),
+    ("cs_profile.json", profile_metrics),
+    ("backlash.json", backlash_metrics),
+    ("fea/summary.json", fea_metrics),
+)
+
+
+def design_metrics(results: str | Path, case_name: str, method: str) -> dict[str, Any]:
+    """All metrics of one design whose stage files exist under results/<case>/<method>/."""
+    base = Path(results) / case_name / method
+    row: dict[str, Any] = {"design": method}
+    for fname, reader in READERS:
+        d = _read(base / fname)
+        if d is not None:
+            row.update(reader(d))
+    return row

@@ -1,0 +1,332 @@
+"""Parametric studies on Dask: ``make study=NAME`` (``cases/studies/NAME.toml``).
+
+A study file names a base case and how to vary it::
+
+    name = "w0_sweep"
+    base = "dca160"                   # cases/dca160.toml
+    stages = ["conjugate", "profile", "backlash", "mesh", "fea"]   # default: all
+    [grid]                            # every combination (cartesian product) ...
+    "gear.w0_star" = [0.95, 1.0, 1.05]
+    "mesh.level" = ["coarse"]
+    # ... or an explicit list instead:  [[variants]]  "gear.w0_star" = 0.9
+
+Every variant is resolved and validated before anything runs (a bad override
+stops the study with the loader's message). Each variant runs all selected
+stages for both designs in one worker process, in its own directory
+``results/studies/cache/<key>/``, where key = hash(resolved case, stages, code
+version). A variant whose ``metrics.json`` exists is not recomputed, so a rerun
+skips finished variants and an interrupted study resumes; a failed variant
+writes ``error.json`` and is reported without stopping the others (it is
+retried on the next run). Results: ``results/studies/NAME/table.csv`` (one row
+per variant and design), ``study.json`` and PNG plots against the varied
+parameters.
+
+Scheduling: an embedded ``distributed.LocalCluster`` (processes, bound to
+127.0.0.1) by default, or an existing scheduler (``scheduler=ADDRESS``), e.g. a
+dask-jobqueue ``SLURMCluster``'s address on a cluster (README, "Studies").
+"""
+from __future__ import annotations
+
+import argparse
+import copy
+import hashlib
+import itertools
+import json
+import math
+import os
+import sys
+import time
+import tomllib
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from casefile import CaseError, case_to_dict, load_case_dict
+from casefile.output import code_version, provenance, write_csv, write_json, write_text
+
+from . import stages as stage_mod
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One resolved variant: its overrides, the raw case dict (validated) and its cache key."""
+
+    index: int
+    overrides: dict
+    raw: dict
+    key: str
+
+
+@dataclass(frozen=True)
+class Study:
+    name: str
+    base: str
+    stages: tuple[str, ...]
+    variants: tuple[Variant, ...]
+    varied: tuple[str, ...]
+
+
+class StudyError(ValueError):
+    pass
+
+
+def _set_dotted(raw: dict, dotted: str, value: Any, where: str) -> None:
+    parts = dotted.split(".")
+    if len(parts) == 1 and parts[0] in ("name", "description"):
+        raise StudyError(f"{where}: override '{dotted}' is not allowed (the study names its variants)")
+    d = raw
+    for p in parts[:-1]:
+        d = d.setdefault(p, {})
+        if not isinstance(d, dict):
+            raise StudyError(f"{where}: override '{dotted}': '{p}' is not a section")
+    d[parts[-1]] = value
+
+
+def load_study(path: str | Path, cases_dir: str | Path = ROOT / "cases") -> Study:
+    """Read and validate a study file; every variant's case is resolved and checked here."""
+    path = Path(path)
+    if not path.is_file():
+        raise StudyError(f"study file {path} does not exist")
+    spec = tomllib.loads(path.read_text())
+    allowed = {"name", "base", "stages", "grid", "variants", "description"}
+    unknown = set(spec) - allowed
+    if unknown:
+        raise StudyError(f"{path}: unknown study key(s) {sorted(unknown)}; allowed: {sorted(allowed)}")
+    name = spec.get("name", path.stem)
+    base_path = Path(cases_dir) / f"{spec.get('base', '')}.toml"
+    if not base_path.is_file():
+        raise StudyError(f"{path}: study key 'base' = {spec.get('base')!r}: no case file {base_path}")
+    base = tomllib.loads(base_path.read_text())
+    stages = tuple(spec.get("stages", stage_mod.NAMES))
+    try:
+        stage_mod.select(stages)
+    except ValueError as exc:
+        raise StudyError(f"{path}: study key 'stages' = {list(stages)}: {exc}") from exc
+    if ("grid" in spec) == ("variants" in spec):
+        raise StudyError(f"{path}: give exactly one of [grid] (cartesian product) or [[variants]] (list)")
+    if "grid" in spec:
+        keys = list(spec["grid"])
+        for k in keys:
+            if not isinstance(spec["grid"][k], list) or not spec["grid"][k]:
+                raise StudyError(f"{path}: grid key '{k}' must be a non-empty list")
+        combos = [dict(zip(keys, vals)) for vals in itertools.product(*(spec["grid"][k] for k in keys))]
+    else:
+        combos = [dict(v) for v in spec["variants"]]
+    varied = tuple(sorted({k for c in combos for k in c if len({json.dumps(x.get(k)) for x in combos}) > 1}))
+    variants = []
+    for i, ov in enumerate(combos):
+        raw = copy.deepcopy(base)
+        for k, v in ov.items():
+            _set_dotted(raw, k, v, f"{path} variant {i}")
+        raw["name"] = f"{name}-{i:03d}"
+        try:
+            case = load_case_dict(raw, source=f"{path} variant {i} {ov}")
+        except CaseError as exc:
+            raise StudyError(str(exc)) from exc
+        variants.append(Variant(i, ov, raw, variant_key(case, stages)))
+    return Study(name, spec.get("base"), stages, tuple(variants), varied)
+
+
+def variant_key(case, stages) -> str:
+    """Content hash of the resolved case (without its name), the stages and the code version."""
+    d = case_to_dict(case)
+    d.pop("name", None)
+    blob = json.dumps({"case": d, "stages": list(stages), "code": code_version()}, sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()[:20]
+
+
+# ----------------------------------------------------------------------------- worker side
+def run_variant(raw: dict, key: str, cache_root: str, stages: tuple[str, ...]) -> dict:
+    """Run (or fetch from cache) one variant; runs in a worker process. Never raises."""
+    import tomli_w
+
+    from casefile import load_case_dict as _load
+
+    from .metrics import design_metrics
+
+    vdir = Path(cache_root) / key
+    done = vdir / "metrics.json"
+    if done.is_file():
+        out = json.loads(done.read_text())
+        out["cached"] = True
+        return out
+    t0 = time.perf_counter()
+    try:
+        case = _load(raw)
+        case_file = vdir / "case.toml"
+        write_text(case_file, tomli_w.dumps(raw))
+        times = stage_mod.run_stages(case_file, vdir / "results", stages)
+        rows = [design_metrics(vdir / "results", case.name, m) for m in case.conjugate.methods]
+        out = {"key": key, "ok": True, "rows": rows, "stage_seconds": times,
+               "seconds": time.perf_counter() - t0, "pid": os.getpid(), "provenance": provenance(case)}
+        write_json(done, out)
+        if (vdir / "error.json").exists():
+            (vdir / "error.json").unlink()
+    except Exception as exc:  # a failed variant is reported, never fatal to the study
+        out = {"key": key, "ok": False, "error": f"{type(exc).__name__}: {exc}",
+               "traceback": traceback.format_exc(), "seconds": time.perf_counter() - t0}
+        write_json(vdir / "error.json", out)
+    out["cached"] = False
+    return out
+
+
+# ----------------------------------------------------------------------------- driver side
+def _client(scheduler: str | None, n_workers: int):
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        return Client(scheduler), None
+    cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                           dashboard_address=None, memory_limit="8GiB",
+                           env={"OMP_NUM_THREADS": "1", "PYTHONHASHSEED": "0"})
+    return Client(cluster), cluster
+
+
+def run_study(study: Study, results_root: str | Path = ROOT / "results", scheduler: str | None = None,
+              n_workers: int = 2, progress: bool = True, client=None) -> dict:
+    """Run every variant of a study on Dask and write the table, the plots and study.json."""
+    from distributed import as_completed
+    from tqdm import tqdm
+
+    results_root = Path(results_root)
+    cache = results_root / "studies" / "cache"
+    outdir = results_root / "studies" / study.name
+    own = client is None
+    cluster = None
+    if own:
+        client, cluster = _client(scheduler, n_workers)
+    t0 = time.perf_counter()
+    try:
+        futs = {client.submit(run_variant, v.raw, v.key, str(cache), study.stages, key=f"variant-{v.key}",
+                              pure=False, retries=2): v for v in study.variants}
+        results: dict[int, dict] = {}
+        bar = tqdm(total=len(futs), desc=f"study {study.name}", unit="variant", disable=not progress,
+                   file=sys.stderr)
+        for fut in as_completed(futs):
+            v = futs[fut]
+            try:
+                results[v.index] = fut.result()
+            except Exception as exc:  # lost beyond retries, or a worker died repeatedly
+                results[v.index] = {"key": v.key, "ok": False, "cached": False,
+                                    "error": f"{type(exc).__name__}: {exc}"}
+            r = results[v.index]
+            bar.set_postfix_str(("cached" if r.get("cached") else "done" if r["ok"] else "FAILED")
+                                + f" #{v.index}")
+            bar.update()
+        bar.close()
+    finally:
+        if own:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    summary = write_study(study, results, outdir, time.perf_counter() - t0)
+    return summary
+
+
+def write_study(study: Study, results: dict[int, dict], outdir: Path, seconds: float) -> dict:
+    rows = []
+    for v in study.variants:
+        r = results[v.index]
+        base = {"variant": v.index, "key": v.key, **{k: v.overrides.get(k) for k in study.varied},
+                "status": "ok" if r["ok"] else "failed", "cached": r.get("cached", False)}
+        if r["ok"]:
+            rows += [{**base, **row} for row in r["rows"]]
+        else:
+            rows.append({**base, "design": "", "error": r.get("error", "")})
+    cols = list(dict.fromkeys(k for row in rows for k in row))
+    write_csv(outdir / "table.csv", cols, [[_cell(row.get(c)) for row in rows] for c in cols])
+    failed = [{"variant": v.index, "overrides": v.overrides, "error": results[v.index].get("error")}
+              for v in study.variants if not results[v.index]["ok"]]
+    summary = {"study": study.name, "base": study.base, "stages": list(study.stages),
+               "varied": list(study.varied), "n_variants": len(study.variants),
+               "n_ok": len(study.variants) - len(failed), "n_failed": len(failed),
+               "n_cached": sum(bool(results[v.index].get("cached")) for v in study.variants),
+               "failed": failed, "seconds": seconds, "code_version": code_version(),
+               "variants": [{"index": v.index, "key": v.key, "overrides": v.overrides} for v in study.variants]}
+    try:
+        plot_study(rows, study, outdir)
+    except Exception as exc:  # plots never hide the table
+        summary["plot_error"] = f"{type(exc).__name__}: {exc}"
+    write_json(outdir / "study.json", summary)
+    return summary
+
+
+def _cell(v):
+    if v is None:
+        return ""
+    if isinstance(v, float):
+        return v if math.isfinite(v) else str(v)
+    return v
+
+
+PLOT_METRICS = ("zone1_end_deg", "zone2_start_deg", "cs_rho_concave_mm", "cs_rho_convex_mm",
+                "backlash_mean_um", "backlash_max_um", "load_fs_vm_max_mpa", "root_stress_max_mpa",
+                "loaded_pairs", "torsional_stiffness_nm_per_arcmin")
+
+
+def plot_study(rows: list[dict], study: Study, outdir: Path) -> None:
+    """One PNG per varied numeric parameter: every available metric against it, per design."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from casefile.output import save_figure
+
+    for par in study.varied:
+        vals = [r.get(par) for r in rows if r.get("status") == "ok"]
+        if not vals or not all(isinstance(v, (int, float)) for v in vals):
+            continue
+        mets = [m for m in PLOT_METRICS if any(isinstance(r.get(m), (int, float)) for r in rows)]
+        if not mets:
+            continue
+        ncol = 2
+        nrow = math.ceil(len(mets) / ncol)
+        fig, axes = plt.subplots(nrow, ncol, figsize=(10, 2.6 * nrow), squeeze=False)
+        for ax, met in zip(axes.flat, mets):
+            for design, mk in (("precise", "o-"), ("approximate", "s--")):
+                pts = sorted((r[par], r[met]) for r in rows if r.get("design") == design
+                             and isinstance(r.get(met), (int, float)) and isinstance(r.get(par), (int, float)))
+                if pts:
+                    ax.plot(*zip(*pts), mk, label=design)
+            ax.set_xlabel(par)
+            ax.set_ylabel(met)
+            ax.grid(alpha=0.3)
+        for ax in list(axes.flat)[len(mets):]:
+            ax.axis("off")
+        axes.flat[0].legend(fontsize=8)
+        fig.suptitle(f"study {study.name}: metrics against {par}")
+        fig.tight_layout()
+        save_figure(fig, outdir / f"{par.replace('.', '_')}.png")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m pipeline.study", description="Run a parametric study.")
+    ap.add_argument("study", help="study name (cases/studies/NAME.toml) or path")
+    ap.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
+    ap.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes (default 2)")
+    ap.add_argument("--results", default=str(ROOT / "results"))
+    args = ap.parse_args(argv)
+    p = Path(args.study)
+    if not p.suffix:
+        p = ROOT / "cases" / "studies" / f"{args.study}.toml"
+    try:
+        study = load_study(p)
+    except StudyError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(f"study {study.name}: {len(study.variants)} variants (both designs each),"
+          f" stages {', '.join(study.stages)}, varied {', '.join(study.varied) or '-'}")
+    s = run_study(study, args.results, scheduler=args.scheduler or None, n_workers=args.workers)
+    print(f"study {study.name}: {s['n_ok']} ok ({s['n_cached']} from cache), {s['n_failed']} failed,"
+          f" {s['seconds']:.1f} s -> {Path(args.results) / 'studies' / study.name / 'table.csv'}")
+    for f in s["failed"]:
+        print(f"  FAILED variant {f['variant']} {f['overrides']}: {f['error']}")
+    return 1 if s["n_failed"] else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

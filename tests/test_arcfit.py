@@ -1,0 +1,78 @@
+"""CS flank fit (conjugate/arcfit.py) on synthetic chains with known parameters."""
+import math
+
+import numpy as np
+import pytest
+from shapely.geometry import LineString, Point
+
+from conjugate.arcfit import FlankFit, fit_flank
+
+TRUE = FlankFit(xT=0.29, yT=25.79, alpha=-1.37, L=0.045, rho_c=0.62, rho_v=0.50)
+
+
+def chain_points(f: FlankFit, n=400, up=0.22, down=0.30, L=None):
+    """Points on the chain: concave arc above T (arc length `up`), line, convex arc below V."""
+    L = f.L if L is None else L
+    f = FlankFit(f.xT, f.yT, f.alpha, L, f.rho_c, f.rho_v)
+
+    def arc(c, rho, start, s, away):
+        a0 = math.atan2(*(start - c)[::-1])
+        for sg in (1, -1):   # the direction leaving `start` along `away`
+            pts = c + rho * np.stack([np.cos(a0 + sg * s / rho), np.sin(a0 + sg * s / rho)], -1)
+            if (pts[-1] - start) @ away > 0:
+                return pts
+
+    sc = np.linspace(0, up, n // 3)[1:]
+    conc = arc(f.Cc, f.rho_c, f.T, sc, -f.d)
+    line = f.T + np.linspace(0, L, n // 6)[:, None] * f.d
+    sv = np.linspace(0, down, n // 2)[1:]
+    conv = arc(f.Cv, f.rho_v, f.V, sv, f.d)
+    q = np.concatenate([conc, line, conv])
+    return q[np.argsort(-q[:, 1])]
+
+
+def test_chain_is_g1_and_points_lie_on_it():
+    q = chain_points(TRUE)
+    assert np.abs(TRUE.deviation(q)).max() < 1e-12
+    # the concave points are on the tooth-space side of the line: their centre Cc too
+    assert TRUE.Cc[0] < TRUE.T[0] and TRUE.Cv[0] > TRUE.V[0]
+
+
+@pytest.mark.parametrize("mode", ["lsq", "clearance"])
+def test_recovers_exact_chain(mode):
+    """Exact points: both fits recover radii and joins to 1e-7 mm (optimiser tolerance)."""
+    r = fit_flank(chain_points(TRUE), mode)
+    assert r.max_um < 1e-4
+    for a, b in zip(r.fit.vector(), TRUE.vector()):
+        assert abs(a - b) < 1e-7
+
+
+def test_direct_join_is_found():
+    """Points with no straight stretch: the fitted line length goes to ~0 (L >= 0 bound active)."""
+    f = FlankFit(0.29, 25.79, -1.37, 0.0, 0.62, 0.50)
+    r = fit_flank(chain_points(f, L=0.0), "lsq")
+    assert r.fit.L < 1e-6 and abs(r.fit.rho_c - 0.62) < 1e-6 and abs(r.fit.rho_v - 0.50) < 1e-6
+
+
+def test_clearance_fit_never_cuts_a_point_and_lsq_is_balanced():
+    rng = np.random.default_rng(1)
+    q = chain_points(TRUE)
+    nrm = np.gradient(q, axis=0)
+    nrm = np.stack([nrm[:, 1], -nrm[:, 0]], -1) / np.linalg.norm(nrm, axis=1)[:, None]
+    qn = q + (0.2e-3 * rng.standard_normal(len(q)))[:, None] * nrm   # 0.2 µm noise
+    c = fit_flank(qn, "clearance")
+    ls = fit_flank(qn, "lsq")
+    assert c.deviation_um.min() > -1e-6
+    assert abs(ls.deviation_um.mean()) < 0.05 and ls.rms_um < 0.25
+    assert c.rms_um >= ls.rms_um - 1e-9          # the constraint costs residual
+
+
+def test_deviation_against_shapely():
+    """Signed deviation = ± distance to the densely sampled chain (chord error < 1e-8 mm)."""
+    q = chain_points(TRUE, n=3000, up=0.3, down=0.4)
+    ls = LineString(q)
+    rng = np.random.default_rng(0)
+    pts = q[rng.integers(100, 2900, 50)] + rng.normal(0, 2e-3, (50, 2))
+    d = TRUE.deviation(pts)
+    ref = np.array([ls.distance(Point(*p)) for p in pts])
+    assert np.allclose(np.abs(d), ref, atol=2e-8)

@@ -1,0 +1,113 @@
+"""Parametric studies on a 2-worker Dask LocalCluster: results, worker loss, cache, resume."""
+import json
+import os
+import signal
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from pipeline.study import StudyError, load_study, run_study
+
+STAGES = ["conjugate", "profile", "backlash", "mesh"]
+
+
+@pytest.fixture(scope="module")
+def study_file(tmp_path_factory):
+    d = tmp_path_factory.mktemp("study")
+    p = d / "t6.toml"
+    p.write_text(f'''name = "t6"
+base = "dca160"
+stages = {json.dumps(STAGES)}
+[grid]
+"gear.w0_star" = [0.97, 1.0, 1.03]
+"dca.sp" = [0.60, 0.61]
+"backlash.step_deg" = [2.0]
+"mesh.level" = ["coarse"]
+''')
+    return p
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    from distributed import Client, LocalCluster
+
+    c = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                     dashboard_address=None, env={"OMP_NUM_THREADS": "1"})
+    cl = Client(c)
+    yield cl
+    cl.close()
+    c.close()
+
+
+def test_study_runs_survives_worker_loss_and_reruns_from_cache(study_file, cluster, tmp_path):
+    study = load_study(study_file)
+    assert len(study.variants) == 6 and study.varied == ("dca.sp", "gear.w0_star")
+    res_root = tmp_path / "results"
+    cache = res_root / "studies" / "cache"
+    out = {}
+    th = threading.Thread(target=lambda: out.update(run_study(study, res_root, client=cluster, progress=False)))
+    th.start()
+    # kill one worker process as soon as the first variant has finished
+    t0 = time.time()
+    while not list(cache.glob("*/metrics.json")) and time.time() - t0 < 600:
+        time.sleep(0.2)
+    pids = cluster.run(os.getpid)
+    os.kill(next(iter(pids.values())), signal.SIGKILL)
+    th.join(timeout=1200)
+    assert not th.is_alive()
+    assert out["n_ok"] == 6 and out["n_failed"] == 0, out["failed"]
+    table = (res_root / "studies" / "t6" / "table.csv").read_text().splitlines()
+    assert len(table) == 1 + 12                       # one row per variant and design
+    assert "cs_rho_convex_mm" in table[0] and "backlash_mean_um" in table[0]
+    assert (res_root / "studies" / "t6" / "gear_w0_star.png").is_file()
+    # rerun: everything from cache, nothing recomputed
+    stamps = {p: p.stat().st_mtime_ns for p in cache.glob("*/metrics.json")}
+    assert len(stamps) == 6
+    again = run_study(study, res_root, client=cluster, progress=False)
+    assert again["n_cached"] == 6
+    assert {p: p.stat().st_mtime_ns for p in cache.glob("*/metrics.json")} == stamps
+    # an interrupted study resumes: only the unfinished variant runs
+    victim = sorted(stamps)[0]
+    victim.unlink()
+    third = run_study(study, res_root, client=cluster, progress=False)
+    assert third["n_cached"] == 5 and third["n_ok"] == 6 and victim.is_file()
+
+
+def test_failed_variant_is_reported_and_does_not_stop_others(tmp_path, cluster):
+    p = tmp_path / "bad.toml"
+    # w0* = 1.6 passes the loader but the profile fit / tooth space cannot be built for it,
+    # or some later stage fails: either way the study reports it and finishes the others
+    p.write_text('''name = "bad"
+base = "dca160"
+stages = ["conjugate", "profile"]
+[[variants]]
+"gear.w0_star" = 1.0
+[[variants]]
+"gear.w0_star" = 3.0
+''')
+    study = load_study(p)
+    s = run_study(study, tmp_path / "results", client=cluster, progress=False)
+    assert s["n_ok"] == 1 and s["n_failed"] == 1
+    assert s["failed"][0]["variant"] == 1 and s["failed"][0]["error"]
+    err = tmp_path / "results" / "studies" / "cache" / study.variants[1].key / "error.json"
+    assert "traceback" in json.loads(err.read_text())
+
+
+def test_bad_override_rejected_before_running(tmp_path):
+    p = tmp_path / "x.toml"
+    p.write_text('name = "x"\nbase = "dca160"\n[grid]\n"gear.zc" = [161]\n')
+    with pytest.raises(StudyError, match="gear.zc"):
+        load_study(p)
+    p.write_text('name = "x"\nbase = "dca160"\nstages = ["fea", "plot"]\n[grid]\n"gear.m" = [0.3]\n')
+    with pytest.raises(StudyError, match="stages"):
+        load_study(p)
+
+
+def test_shipped_studies_are_valid():
+    root = Path(__file__).resolve().parent.parent / "cases" / "studies"
+    files = sorted(root.glob("*.toml"))
+    assert any(f.stem == "w0_sweep" for f in files) and len(files) >= 2
+    for f in files:
+        assert len(load_study(f).variants) >= 2

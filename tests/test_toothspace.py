@@ -1,0 +1,67 @@
+"""CS tooth space (conjugate/toothspace.py): exact G1 chain, clearances, JSON round trip."""
+import math
+
+import numpy as np
+import pytest
+
+from casefile import load_case
+from conjugate.arcfit import FlankFit
+from conjugate.curves import Arc
+from conjugate.dca import DCAFlank
+from conjugate.toothspace import CSToothSpace
+
+CASE = load_case("cases/dca160.toml")
+# a flank like the fitted ones (results of the precise design, rounded)
+FIT = FlankFit(0.2907, 25.7960, -1.3703, 0.0467, 0.7474, 0.3913)
+FIT_REACH = FlankFit(0.2907, 25.7960, -1.3703, 0.0467, 0.7474, 1.2)   # convex arc reaching the c_tip circle
+
+
+@pytest.mark.parametrize("fit", [FIT, FIT_REACH])
+def test_chain_is_exactly_g1_and_spans_one_pitch(fit):
+    ts = CSToothSpace.from_case(CASE, fit, "precise")
+    gap, kink = ts.g1_defect()
+    assert gap < 1e-12 and kink < 1e-9
+    a0 = math.atan2(ts.pieces[0].p0[0], ts.pieces[0].p0[1])
+    a1 = math.atan2(ts.pieces[-1].p1[0], ts.pieces[-1].p1[1])
+    assert abs(a0 + math.pi / CASE.gear.zc) < 1e-9 and abs(a1 - math.pi / CASE.gear.zc) < 1e-9
+    # mirror symmetric
+    s = ts.sample(0.002)
+    assert np.allclose(s["x2"], -s["x2"][::-1], atol=1e-12) and np.allclose(s["y2"], s["y2"][::-1], atol=1e-12)
+
+
+def test_clearances():
+    fl = DCAFlank.from_case(CASE)
+    ts = CSToothSpace.from_case(CASE, FIT_REACH)
+    assert abs(ts.r_bottom - (CASE.a + fl.y_tip) - CASE.cs_profile.c_tip) < 1e-12
+    assert abs(ts.r_tip - (CASE.a + fl.y_root) - CASE.cs_profile.c_tip) < 1e-12
+    assert "right_tip" in ts.names
+    # short convex arc that cannot reach the c_tip circle: fully rounded tip, more clearance
+    ts2 = CSToothSpace.from_case(CASE, FIT)
+    assert ts2.r_tip > CASE.a + fl.y_root + CASE.cs_profile.c_tip
+    assert "right_tip" not in ts2.names
+
+
+def test_fillets_tangent_with_given_radius():
+    ts = CSToothSpace.from_case(CASE, FIT_REACH)
+    for name in ("right_bottom_fillet", "right_tip_fillet"):
+        pc = ts.pieces[ts.names.index(name)]
+        assert isinstance(pc, Arc) and abs(pc.radius - CASE.cs_profile.fillet) < 1e-15
+
+
+def test_json_round_trip(tmp_path):
+    import json
+    ts = CSToothSpace.from_case(CASE, FIT_REACH, "precise")
+    p = tmp_path / "cs_profile.json"
+    p.write_text(json.dumps({"tooth_space": ts.to_json()}))
+    back = CSToothSpace.from_json(p)
+    assert back == ts and back.pieces == ts.pieces
+    d = ts.to_json()
+    i = next(i for i, pc in enumerate(d["pieces"]) if pc["type"] == "arc" and "concave" in pc["name"])
+    d["pieces"][i]["radius"] += 1e-9
+    with pytest.raises(ValueError):
+        CSToothSpace.from_dict(d)
+
+
+def test_bad_fillet_rejected():
+    with pytest.raises(ValueError, match="fillet"):
+        CSToothSpace(FIT, 162, 26.02, 25.35, 0.5)
