@@ -63,6 +63,18 @@ backlash: $(STAMP) $(BACKLASH_OUT)
 # <<< PROFILE-BACKLASH
 
 # >>> MESH (gmsh meshes of FS, CS, cam: issue 4)
+# meshes of both designs: results/$(case)/<method>/mesh/{model.msh,teeth.json,quality.json,*.png}
+MESH_SRC := $(CASE_SRC) $(wildcard meshing/*.py) conjugate/curves.py conjugate/dca.py conjugate/kinematics.py \
+	conjugate/toothspace.py conjugate/arcfit.py
+MESH_METHODS ?= precise approximate
+MESH_PROFILES := $(foreach m,$(MESH_METHODS),$(RES)/$(m)/cs_profile.json)
+MESH_OUT := $(RES)/mesh.stamp
+$(MESH_PROFILES): $(PROFILE_OUT) ;
+$(MESH_OUT): $(MESH_PROFILES) $(CASEFILE) $(MESH_SRC) | $(STAMP)
+	$(PY) -m meshing $(CASEFILE) --out results $(foreach m,$(MESH_METHODS),--method $(m))
+	@touch $@
+.PHONY: mesh
+mesh: $(STAMP) $(MESH_OUT)
 # <<< MESH
 
 # >>> FEA (contact FEA: issue 5)
@@ -87,6 +99,9 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m pipeline.bench --case $(CASEFILE)
+
+regress-update: $(STAMP)
+	$(PY) -m pipeline.regress --update
 
 clean:
 	rm -rf $(RES)

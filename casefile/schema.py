@@ -114,6 +114,9 @@ class Backlash:
                          default=0.25)
     contact_tol_um: float = _f(float, "must be > 0 (a pair is 'in contact' within this backlash, µm)",
                                _pos, default=0.1)
+    interference_tol_um: float = _f(float, "must lie in [0, 0.1] µm (overlap below this depth counts as "
+                                    "numerical contact, not interference, in the map's marking)",
+                                    lambda v: 0 <= v <= 0.1, default=0.001)
 
 
 @dataclass(frozen=True)

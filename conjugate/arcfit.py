@@ -125,7 +125,8 @@ def split_by_curvature(q: np.ndarray, window: int | None = None) -> tuple[int, i
     a, b, c = q[:-2 * w], q[w:-w], q[2 * w:]
     u, v = b - a, c - b
     cross = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
-    k = 2 * cross / (np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1) * np.linalg.norm(c - a, axis=1))
+    den = np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1) * np.linalg.norm(c - a, axis=1)
+    k = np.divide(2 * cross, den, out=np.zeros_like(cross), where=den > 0)   # repeated points: straight
     # going down the right flank, the concave arc (centre on the free side) turns clockwise here:
     # its free-side normal n = (d_y, −d_x) is d turned by −90°. Concave: cross < 0.
     conc = k < 0

@@ -141,12 +141,16 @@ def engaged_mask(phi1_deg: np.ndarray, zones_deg: list[tuple[float, float]], sid
     return m
 
 
-def statistics(b_um: np.ndarray, contact_tol_um: float) -> dict:
-    """Mean, max, min, std (µm), contact count (|b| ≤ tol) and interference count of a sample."""
+def statistics(b_um: np.ndarray, contact_tol_um: float, interference_tol_um: float = 0.0) -> dict:
+    """Mean, max, min, std (µm), contact count (|b| ≤ contact tol), interference counts (b < 0 and
+    b < −interference tol) of a sample."""
     b = np.asarray(b_um, dtype=float)
     if b.size == 0:
         raise ValueError("no engaged pairs to summarise")
     return {"n_pairs": int(b.size), "mean_um": float(b.mean()), "max_um": float(b.max()),
             "min_um": float(b.min()), "std_um": float(b.std()),
             "n_contact": int(np.sum(np.abs(b) <= contact_tol_um)),
-            "n_interference": int(np.sum(b < 0)), "min_interference_um": float(min(b.min(), 0.0))}
+            "n_interference": int(np.sum(b < 0)),
+            "n_interference_beyond_tol": int(np.sum(b < -interference_tol_um)),
+            "interference_tol_um": interference_tol_um,
+            "max_interference_um": float(max(-b.min(), 0.0))}

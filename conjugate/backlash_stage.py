@@ -39,8 +39,9 @@ def run_design(case, ts: CSToothSpace, zones):
     t0 = time.perf_counter()
     bm = backlash_map(fs, cs, ell, case.gear.zf, case.gear.zc, case.backlash.step_deg)
     dt = time.perf_counter() - t0
-    tol = case.backlash.contact_tol_um
-    quarters = {f"axis{ax}_{'plus' if sd > 0 else 'minus'}": statistics(bm.backlash_um[engaged_mask(bm.phi1_deg, zones, sd, ax)], tol)
+    tol, itol = case.backlash.contact_tol_um, case.backlash.interference_tol_um
+    quarters = {f"axis{ax}_{'plus' if sd > 0 else 'minus'}":
+                statistics(bm.backlash_um[engaged_mask(bm.phi1_deg, zones, sd, ax)], tol, itol)
                 for ax in (0, 1) for sd in (1, -1)}
     return bm, quarters, dt
 
@@ -51,18 +52,20 @@ def plots(case, maps: dict, zones, root: Path) -> None:
     import matplotlib.pyplot as plt
     from matplotlib.colors import TwoSlopeNorm
 
-    fig, axs = plt.subplots(len(maps), 1, figsize=(12, 4.2 * len(maps)), squeeze=False)
+    itol = case.backlash.interference_tol_um
+    fig, axs = plt.subplots(len(maps), 1, figsize=(12, 4.4 * len(maps)), squeeze=False)
+    cmap = plt.get_cmap("RdYlBu").copy()
+    cmap.set_over("0.85")
     for ax, (method, bm) in zip(axs[:, 0], maps.items()):
-        b = np.clip(bm.backlash_um, -1.0, 2.0)
-        im = ax.pcolormesh(bm.phi2_deg, bm.k, b, shading="nearest", cmap="coolwarm",
-                           norm=TwoSlopeNorm(vmin=-1.0, vcenter=0.0, vmax=2.0))
-        kk, jj = np.nonzero(bm.backlash_um < 0)
-        ax.plot(bm.phi2_deg[jj], bm.k[kk], "k.", ms=0.6, label="interference")
+        im = ax.pcolormesh(bm.phi2_deg, bm.k, bm.backlash_um, shading="nearest", cmap=cmap,
+                           norm=TwoSlopeNorm(vmin=-0.6, vcenter=0.0, vmax=1.0))
+        if (bm.backlash_um < -itol).any():
+            ax.contour(bm.phi2_deg, bm.k, bm.backlash_um, levels=[-itol], colors="k", linewidths=0.6)
         ax.set_xlabel("wave-generator angle φ2 (deg)")
         ax.set_ylabel("FS tooth index k")
-        ax.set_title(f"{case.name}, {method} design: no-load backlash (µm, clipped to [−1, 2])")
-        ax.legend(loc="upper right", fontsize=7)
-        fig.colorbar(im, ax=ax, label="backlash (µm)")
+        ax.set_title(f"{case.name}, {method} CS design under the precise kinematics: no-load backlash "
+                     f"(grey > 1 µm; black contour: interference deeper than {itol:g} µm)", fontsize=9)
+        fig.colorbar(im, ax=ax, label="backlash (µm, < 0 interference)", extend="both")
     save_figure(fig, root / "backlash_map.png")
     fig, ax = plt.subplots(figsize=(8, 5))
     for method, bm in maps.items():

@@ -82,12 +82,26 @@ def build_profile(case, method: str, q: np.ndarray) -> tuple[FitResult, CSToothS
     return fr, CSToothSpace.from_case(case, fr.fit, method)
 
 
+def fillet_margins(ts: CSToothSpace, q: np.ndarray) -> dict:
+    """Arc length (mm) on the concave / convex arc between the extreme conjugate point and the
+    bottom / tip fillet's tangent point: > 0 means the fillets stay outside the fitted range."""
+    out = {}
+    for name, qi, end in (("right_concave", q[0], 0), ("right_convex", q[-1], 1)):
+        arc = ts.pieces[ts.names.index(name)]
+        sg = np.sign(arc.theta1 - arc.theta0)
+        phq = math.atan2(qi[1] - arc.center[1], qi[0] - arc.center[0])
+        th_end = arc.theta0 if end == 0 else arc.theta1
+        d = (phq - th_end + math.pi) % (2 * math.pi) - math.pi
+        out[("bottom" if end == 0 else "tip") + "_fillet_margin_mm"] = float(d * sg * (1 if end == 0 else -1)
+                                                                          * arc.radius)
+    return out
+
+
 def profile_record(case, method: str, q: np.ndarray, fr: FitResult, ts: CSToothSpace, seconds: float) -> dict:
     ft = fr.fit
     from .dca import DCAFlank
 
     fl = DCAFlank.from_case(case)
-    t_last_conc = float(np.min((q - ft.T) @ ft.d))          # along the line from T (mm)
     piece_ids = {2: "concave", 1: "line", 0: "convex"}
     return {
         **provenance(case),
@@ -116,7 +130,7 @@ def profile_record(case, method: str, q: np.ndarray, fr: FitResult, ts: CSToothS
                       "tip_clearance_mm": ts.r_tip - (case.a + fl.y_root),
                       "tip_rule": "c_tip" if abs(ts.r_tip - (case.a + fl.y_root + case.cs_profile.c_tip)) < 1e-12
                       else "fully rounded CS tip (convex arc does not reach the c_tip circle inside the tooth)",
-                      "concave_extrapolated_mm": max(0.0, -t_last_conc)},
+                      **fillet_margins(ts, q)},
         "g1_defect": dict(zip(("gap_mm", "kink_rad"), ts.g1_defect())),
         "seconds": seconds,
     }

@@ -12,8 +12,9 @@ near-tangent overlaps of interest).
 
 Exactness comes from enumerating the critical points instead of sampling: the minimum of sdf_B
 along a smooth piece of A lies at an end of the piece or where the two pieces have a common
-normal. Candidates: arc–arc (the two points of A's circle on the line of centres), arc–line
-(A's circle points along the line's normal), line–arc (the foot of B's centre on A's line),
+normal. Candidates: arc–arc (the point of A's circle on the line of centres that minimises
+sdf_B), arc–line (A's circle point along the line's normal, towards B's material), line–arc
+(the foot of B's centre on A's line, when B's free side is outside its circle),
 A's vertices against B's pieces, B's vertices against A's pieces. A candidate counts only if both
 feet lie inside their pieces. Since a piece that is not the nearest to a point can give a
 spuriously low value, the minimum candidate is checked against the full chain distance of its
@@ -121,12 +122,16 @@ def _arc_sd(q, c, r, mid, half, sgn):
     return sgn * (r - dist), _in_arc(v, mid, half, dist)
 
 
+def _dot(a, b):
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]
+
+
 def _line_sd(q, l0, l1, n):
     d = l1 - l0
-    L2 = (d * d).sum(-1)
-    t = ((q - l0) * d).sum(-1) / L2
+    rel = q - l0
+    t = _dot(rel, d) / _dot(d, d)
     ok = (t >= -LEN_TOL) & (t <= 1 + LEN_TOL)
-    return ((q - l0) * n).sum(-1), ok
+    return _dot(rel, n), ok
 
 
 def piece_sdf(q: np.ndarray, ch: Chain) -> tuple[np.ndarray, np.ndarray]:
@@ -149,31 +154,33 @@ def _candidates(A: Chain, B: Chain):
     """Candidate points and values: returns list of (q (P, M, 2), val (P, M), check_against)."""
     out = []
     P = A.ac.shape[0]
-    # arc (A) – arc (B): points of A's circle on the line of centres
+    # arc (A) – arc (B): the point of A's circle on the line of centres where sdf_B is smallest
+    # (q = c_A − s_B·r_A·e: away from c_B when B's free side is inside its circle, towards it
+    # otherwise); the other common-normal point is a maximum of sdf_B along the circle, and a
+    # minimum at an arc end is an A vertex or, at a G1 joint, a critical point of the next piece.
     if A.ac.shape[1] and B.ac.shape[1]:
         e = B.ac[:, None] - A.ac[:, :, None]                      # (P, na, nb, 2)
-        e = e / np.linalg.norm(e, axis=-1, keepdims=True)
-        for sgn in (1.0, -1.0):
-            q = A.ac[:, :, None] + sgn * A.ar[:, :, None, None] * e
-            okA = _in_arc(sgn * e, A.amid[:, :, None], A.ahalf[:, :, None])
-            val, okB = _arc_sd(q, B.ac[:, None], B.ar[:, None], B.amid[:, None], B.ahalf[:, None], B.asgn[:, None])
-            out.append((q.reshape(P, -1, 2), np.where(okA & okB, val, np.inf).reshape(P, -1), "B"))
-    # arc (A) – line (B): A's circle points along the line normal
+        e = e / np.sqrt(_dot(e, e))[..., None]
+        dirn = -B.asgn[:, None, :, None] * e
+        q = A.ac[:, :, None] + A.ar[:, :, None, None] * dirn
+        okA = _in_arc(dirn, A.amid[:, :, None], A.ahalf[:, :, None])
+        val, okB = _arc_sd(q, B.ac[:, None], B.ar[:, None], B.amid[:, None], B.ahalf[:, None], B.asgn[:, None])
+        out.append((q.reshape(P, -1, 2), np.where(okA & okB, val, np.inf).reshape(P, -1), "B"))
+    # arc (A) – line (B): the point of A's circle furthest towards B's material side (−n)
     if A.ac.shape[1] and B.l0.shape[1]:
-        n = np.broadcast_to(B.ln[:, None], (P, A.ac.shape[1], B.ln.shape[1], 2))
-        for sgn in (1.0, -1.0):
-            q = A.ac[:, :, None] + sgn * A.ar[:, :, None, None] * n
-            okA = _in_arc(sgn * n, A.amid[:, :, None], A.ahalf[:, :, None])
-            val, okB = _line_sd(q, B.l0[:, None], B.l1[:, None], B.ln[:, None])
-            out.append((q.reshape(P, -1, 2), np.where(okA & okB, val, np.inf).reshape(P, -1), "B"))
+        dirn = -np.broadcast_to(B.ln[:, None], (P, A.ac.shape[1], B.ln.shape[1], 2))
+        q = A.ac[:, :, None] + A.ar[:, :, None, None] * dirn
+        okA = _in_arc(dirn, A.amid[:, :, None], A.ahalf[:, :, None])
+        val, okB = _line_sd(q, B.l0[:, None], B.l1[:, None], B.ln[:, None])
+        out.append((q.reshape(P, -1, 2), np.where(okA & okB, val, np.inf).reshape(P, -1), "B"))
     # line (A) – arc (B): foot of B's centre on A's line
     if A.l0.shape[1] and B.ac.shape[1]:
         d = A.l1 - A.l0
-        L2 = (d * d).sum(-1)
-        t = ((B.ac[:, None] - A.l0[:, :, None]) * d[:, :, None]).sum(-1) / L2[:, :, None]
+        t = _dot(B.ac[:, None] - A.l0[:, :, None], d[:, :, None]) / _dot(d, d)[:, :, None]
         okA = (t >= -LEN_TOL) & (t <= 1 + LEN_TOL)
         q = A.l0[:, :, None] + t[..., None] * d[:, :, None]
         val, okB = _arc_sd(q, B.ac[:, None], B.ar[:, None], B.amid[:, None], B.ahalf[:, None], B.asgn[:, None])
+        okB &= B.asgn[:, None] < 0      # free inside B: sdf_B is concave along a line, minima at its ends
         out.append((q.reshape(P, -1, 2), np.where(okA & okB, val, np.inf).reshape(P, -1), "B"))
     # vertices of A against B's pieces, vertices of B against A's pieces
     for V, X, tag in ((A.verts, B, "B"), (B.verts, A, "A")):
@@ -204,7 +211,7 @@ class Gap:
 
 
 def chain_gap(A: Chain, B: Chain, beta: np.ndarray, p: np.ndarray, chunk: int = 4000,
-              max_reject: int = 200) -> Gap:
+              max_reject: int = 2000) -> Gap:
     """Signed gap between chain A posed by (β, p) (arrays of P poses) and the fixed chain B (mm)."""
     beta = np.atleast_1d(np.asarray(beta, dtype=float))
     p = np.atleast_2d(np.asarray(p, dtype=float))
@@ -213,7 +220,8 @@ def chain_gap(A: Chain, B: Chain, beta: np.ndarray, p: np.ndarray, chunk: int = 
         Ap = A.posed(beta[i:i + chunk], p[i:i + chunk])
         Pn = Ap.ac.shape[0]
         Bb = B.batched(Pn)
-        cands = _candidates(Ap, Bb)
+        with np.errstate(invalid="ignore", divide="ignore"):   # concentric arcs: e = 0/0 → no candidate,
+            cands = _candidates(Ap, Bb)                         # their constant sdf is taken at vertices
         q = np.concatenate([c[0] for c in cands], 1)
         val = np.concatenate([c[1] for c in cands], 1).copy()
         onB = np.concatenate([np.full(c[1].shape[1], c[2] == "B") for c in cands])
@@ -228,9 +236,13 @@ def chain_gap(A: Chain, B: Chain, beta: np.ndarray, p: np.ndarray, chunk: int = 
             v = val[todo, j]
             qq = q[todo, j]
             # nearest-piece check: |v| must be the point's distance to the chain it was measured on
-            dB = nearest_abs(qq[:, None], _take(Bb, todo))[:, 0]
-            dA = nearest_abs(qq[:, None], _take(Ap, todo))[:, 0]
-            dref = np.where(onB[j], dB, dA)
+            dref = np.full(len(todo), np.inf)
+            ib = np.nonzero(onB[j] & ~isfb[j])[0]
+            ia = np.nonzero(~onB[j] & ~isfb[j])[0]
+            if len(ib):
+                dref[ib] = nearest_abs(qq[ib, None], _take(Bb, todo[ib]))[:, 0]
+            if len(ia):
+                dref[ia] = nearest_abs(qq[ia, None], _take(Ap, todo[ia]))[:, 0]
             good = isfb[j] | (np.abs(v) <= dref + 1e-12)
             v = np.where(isfb[j], v - FALLBACK_OFFSET, v)
             g[todo[good]] = v[good]

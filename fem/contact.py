@@ -1,21 +1,34 @@
 """Frictionless contact by an augmented Lagrangian, integrated on the slave surface by quadrature.
 
 A :class:`ContactPair` is a slave :class:`~fem.surface.Surface` against a master that is either an
-analytic rigid curve (:mod:`fem.rigid`) or another deformable P2 surface. At each slave Gauss point
-q (weight w_q = Gauss weight × facet length × thickness, mm²) in the *deformed* configuration:
+analytic rigid curve (:mod:`fem.rigid`) or another deformable P2 surface. Mortar-like
+segment-to-segment integration: at each slave Gauss point q (weight w_q = Gauss weight × |dX/ds| ×
+thickness, mm²) the signed normal gap in the *deformed* configuration is
 
-    g_q = (x_s − x_m)·n_m            signed normal gap (mm), > 0 open
-    p_q = max(0, λ_q − ε_q g_q)       contact pressure (MPa), λ_q the multiplier, ε_q the penalty
+    g_q = (x_s − x_m)·n_m            (mm), > 0 open,
 
-with energy Σ w_q ⟨λ_q − ε_q g_q⟩² / (2 ε_q). Its gradient is −Gᵀ(w p) and its tangent
-Gᵀ diag(w ε χ) G − Σ w p ∂²g, G the gap Jacobian (rows: points; columns: DOFs). The Uzawa update
-λ ← p between Newton solves drives the penetration to zero at a finite penalty.
+and the constraints are the weighted gaps of the slave vertices j, with piecewise-linear
+multiplier shapes φ_j (P1 multipliers against the P2 displacement trace):
+
+    G_j = Σ_q w_q φ_j(q) g_q,  D_j = Σ_q w_q φ_j(q),  ĝ_j = G_j / D_j
+    P_j = max(0, Λ_j − ε ĝ_j)        nodal pressure (MPa), Λ_j the multiplier, ε the penalty
+
+with energy Σ_j D_j ⟨Λ_j − ε ĝ_j⟩² / (2ε). The contact traction is the interpolated pressure
+p(s) = Σ_j P_j φ_j(s) (continuous, ≥ 0, no lumping to nodes), the force −Σ_q w_q p_q ∂g_q/∂u,
+the tangent Σ_j (ε/D_j) ∂G_jᵀ∂G_j − Σ_q w_q p_q ∂²g_q. Pointwise penalties at every Gauss point
+over-constrain the P2 trace (measured: ±13 % saw-tooth pressure in the shrink-fit test on
+non-matching meshes; P2 multipliers still ±4 %; P1 multipliers: see tests/test_fem_contact.py). The Uzawa update Λ ← P between Newton solves drives the
+penetration to zero at a finite penalty.
 
 Deformable masters: the foot point is the closest point on the quadratic deformed master facet
 (Newton in the facet parameter ξ), candidates from a KD-tree of deformed facet midpoints
 (proximity search, no fixed pairing). The tangent uses the first variation of the gap exactly; the
-second-variation terms of a deformable master (normal rotation, sliding of ξ) are of relative size
-p/(ε·L) ~ 1e-5 here and are left out. For rigid masters the curvature term c·t⊗t is included.
+second-variation terms (normal rotation and sliding of ξ on a deformable master; the curvature term
+−w·p·c·t⊗t of a rigid one) are of relative size p·κ/ε ~ 1e-7 against the penalty term at
+convergence and are left out by default: in the first iterations of an increment, where the
+penetration (and so p) is still large, the curvature term makes the tangent of a thin ring
+indefinite (the linearised ring "buckles" under the trial pressure) and Newton cycles. The rigid
+curvature term is available (``curvature_tangent=True``) and checked in the tests.
 """
 from __future__ import annotations
 
@@ -32,9 +45,12 @@ from .surface import Surface, p2_line_shape, p2_line_shape_ds
 class ContactState:
     """Evaluation of one pair at one displacement: per point arrays (nf, nq)."""
 
-    g: np.ndarray
-    p: np.ndarray
+    g: np.ndarray             # (nf, nq) pointwise gap (inf where no master found)
+    p: np.ndarray             # (nf, nq) interpolated pressure at the points (MPa)
     found: np.ndarray
+    gn: np.ndarray            # (nn,) nodal weighted gap ĝ (mm)
+    pn: np.ndarray            # (nn,) nodal pressure P (MPa)
+    node_ok: np.ndarray       # (nn,) node active candidate (found, candidate, enabled)
     normal: np.ndarray        # (2, nf, nq) master normal
     x: np.ndarray             # (2, nf, nq) deformed slave points
     master_facet: np.ndarray  # (nf, nq) index into the master surface (−1: rigid or none)
@@ -54,7 +70,7 @@ class ContactPair:
     master : a rigid master (object with ``gap``) or a :class:`Surface`
     thickness : out-of-plane thickness (mm)
     ndof : number of global DOFs
-    eps : (nf, nq) or scalar penalty (MPa/mm)
+    eps : (nn,) or scalar penalty per slave node (MPa/mm)
     nq : Gauss points per slave facet
     search_radius : deformable masters: largest |x_s − x_m| considered (mm)
     min_opposition : deformable masters: require n_s·n_m < −min_opposition
@@ -70,6 +86,7 @@ class ContactPair:
     search_radius: float = 0.05
     min_opposition: float = 0.2
     enabled: bool = True
+    curvature_tangent: bool = False
     lam: np.ndarray = field(default=None)
     candidate: np.ndarray = field(default=None)
 
@@ -77,13 +94,26 @@ class ContactPair:
         s, N, w, Xq = self.slave.quadrature(self.nq)
         self.s, self.N, self.Xq = s, N, Xq
         self.w = w * self.thickness
-        shape = w.shape
-        self.eps = np.broadcast_to(np.asarray(self.eps, float), shape).copy()
-        if self.lam is None:
-            self.lam = np.zeros(shape)
-        if self.candidate is None:
-            self.candidate = np.ones(shape, dtype=bool)
         nf = len(self.slave)
+        # multiplier nodes: the slave facets' end vertices, piecewise-linear multiplier shapes
+        # φ0 = 1 − s, φ1 = s (a P1 multiplier against the P2 trace: stable, and p ≥ 0 everywhere)
+        xd = self.slave.dofs[0, :2]  # (2, nf) x-DOF identifies a vertex node
+        self.node_xdof, inv = np.unique(xd.ravel(), return_inverse=True)
+        self.node_of = inv.reshape(2, nf)
+        nn = self.node_xdof.size
+        Phi = np.stack([1.0 - s, s])  # (2, nq)
+        rows = np.broadcast_to(self.node_of[:, :, None], (2, nf, self.nq)).ravel()
+        cols = np.broadcast_to(np.arange(nf * self.nq).reshape(1, nf, self.nq), (2, nf, self.nq)).ravel()
+        vals = (Phi[:, None, :] * self.w[None, :, :]).ravel()
+        self.W = sparse.csr_matrix((vals, (rows, cols)), shape=(nn, nf * self.nq))
+        self.D = np.asarray(self.W.sum(axis=1)).ravel()
+        self.Nt = sparse.csr_matrix((np.broadcast_to(Phi[:, None, :], (2, nf, self.nq)).ravel(),
+                                     (cols, rows)), shape=(nf * self.nq, nn))  # p_q = Nt @ P
+        self.eps = np.broadcast_to(np.asarray(self.eps, float), (nn,)).copy()
+        if self.lam is None:
+            self.lam = np.zeros(nn)
+        if self.candidate is None:
+            self.candidate = np.ones(nn, dtype=bool)
         # slave DOF pattern per point: (npts, 6) dofs and shape values
         d = self.slave.dofs  # (2, 3, nf)
         self._sdofs = np.broadcast_to(d.transpose(2, 1, 0)[:, None, :, :], (nf, self.nq, 3, 2)).reshape(-1, 6)
@@ -134,10 +164,14 @@ class ContactPair:
             allv = np.hstack([vals, mvals]) * found[:, None]
             rows = np.repeat(np.arange(npts), 12)
             G = sparse.csr_matrix((allv.ravel(), (rows, allc.ravel())), shape=(npts, self.ndof))
-        g = np.where(found, g, np.inf).reshape(shape)
-        ok = found.reshape(shape) & self.candidate & self.enabled
-        p = np.where(ok, np.maximum(0.0, self.lam - self.eps * np.where(ok, g, 0.0)), 0.0)
-        return ContactState(g=g, p=p, found=found.reshape(shape), normal=n.reshape(2, *shape), x=x,
+        gcap = np.where(found, g, self.search_radius)  # no master near: counts as open
+        gn = (self.W @ gcap) / self.D
+        nfound = (self.W @ found.astype(float)) > 0
+        ok = nfound & self.candidate & self.enabled
+        pn = np.where(ok, np.maximum(0.0, self.lam - self.eps * gn), 0.0)
+        p = (self.Nt @ pn).reshape(shape)
+        return ContactState(g=np.where(found, g, np.inf).reshape(shape), p=p, found=found.reshape(shape),
+                            gn=gn, pn=pn, node_ok=ok, normal=n.reshape(2, *shape), x=x,
                             master_facet=mfac.reshape(shape), G=G, Gt=Gt, c=cval)
 
     def _project(self, u: np.ndarray, xf: np.ndarray, k: int = 4):
@@ -194,23 +228,27 @@ class ContactPair:
         """Contact force on the DOFs Gᵀ(w p) (N) and the tangent (N/mm)."""
         wp = (self.w * st.p).ravel()
         f = st.G.T @ wp
-        act = (st.p > 0).ravel()
-        D = sparse.diags((self.w * self.eps).ravel() * act)
-        Kc = st.G.T @ D @ st.G
-        if st.Gt is not None:
+        act = st.pn > 0
+        GW = (self.W[act] @ st.G).tocsr()  # ∂G_j/∂u of active nodes
+        Kc = GW.T @ sparse.diags(self.eps[act] / self.D[act]) @ GW
+        if st.Gt is not None and self.curvature_tangent:
             Kc = Kc - st.Gt.T @ sparse.diags(wp * st.c) @ st.Gt
         return f, Kc.tocsr()
 
     def uzawa(self, st: ContactState) -> None:
-        """λ ← p at every point (multipliers of the next Newton solve)."""
-        self.lam = st.p.copy()
+        """Λ ← P at every slave node (multipliers of the next Newton solve)."""
+        self.lam = st.pn.copy()
 
     def penetration(self, st: ContactState) -> float:
-        """Largest penetration max(−g) over points that carry pressure or are candidates (mm)."""
-        ok = st.found & self.candidate & self.enabled
-        if not ok.any():
+        """Largest penetration max(−ĝ_j) over candidate slave nodes (mm)."""
+        if not st.node_ok.any():
             return 0.0
-        return float(max(0.0, -np.min(np.where(ok, st.g, np.inf))))
+        return float(max(0.0, -np.min(st.gn[st.node_ok])))
+
+    def point_penetration(self, st: ContactState) -> float:
+        """Largest pointwise penetration max(−g_q) where the pressure is positive (mm)."""
+        m = st.p > 0
+        return float(max(0.0, -np.min(st.g[m]))) if m.any() else 0.0
 
     def force_vector(self, st: ContactState) -> np.ndarray:
         """(2,) resultant contact force on the slave (N)."""

@@ -4,9 +4,8 @@ The bulk is linear: between Newton iterations only the contact block of the tang
 between Uzawa updates nothing changes. So a factorisation of one tangent is kept and used as the
 preconditioner of GMRES on the current tangent; it is refreshed only when GMRES needs more than
 ``max_krylov`` iterations (or fails). SuperLU runs in symmetric mode (minimum degree on AᵀA+A, no
-off-diagonal pivoting), ~15× faster than its default partial pivoting for these matrices; the
-multiplier block of the *preconditioner* is regularised by −δI (quasi-definite), the Krylov
-iteration works on the exact saddle matrix.
+off-diagonal pivoting), ~15× faster than its default partial pivoting for these matrices. With
+multiplier rows (saddle point), the multipliers are ordered last (see :meth:`factor`).
 """
 from __future__ import annotations
 
@@ -14,31 +13,47 @@ import time
 
 import numpy as np
 from scipy import sparse
+from scipy.sparse import csgraph
 from scipy.sparse import linalg as spla
 
 
 class ReusedFactorSolver:
     """Solve A x = b for a sequence of nearby matrices A (sparse, square)."""
 
-    def __init__(self, n_mult: int = 0, rtol: float = 1e-11, max_krylov: int = 10):
-        self.n_mult, self.rtol, self.max_krylov = n_mult, rtol, max_krylov
+    def __init__(self, n_mult: int = 0, rtol: float = 1e-9, max_krylov: int = 10, accept: float = 1e-6):
+        self.n_mult, self.rtol, self.max_krylov, self.accept = n_mult, rtol, max_krylov, accept
         self.lu = None
         self.stats = {"factorizations": 0, "factor_time_s": 0.0, "krylov_iterations": 0,
-                      "solves": 0, "solve_time_s": 0.0}
+                      "solves": 0, "solve_time_s": 0.0, "inexact_solves": 0}
 
     def factor(self, A: sparse.spmatrix) -> None:
+        """Factorise A. With multiplier rows, their pivots are placed last: a symmetric permutation
+        (reverse Cuthill–McKee of the stiffness block, then the multipliers) factorised in the
+        given order, so every multiplier pivot is a Schur complement −C K⁻¹ Cᵀ, never a zero."""
         t0 = time.perf_counter()
         A = A.tocsc()
         if self.n_mult:
             n = A.shape[0]
-            d = np.zeros(n)
-            scale = float(np.abs(A.diagonal()[: n - self.n_mult]).max())
-            d[n - self.n_mult:] = -1e-10 * scale
-            A = (A + sparse.diags(d)).tocsc()
-        self.lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                            options={"SymmetricMode": True})
+            nk = n - self.n_mult
+            Kb = A[:nk, :nk].tocsr()
+            perm = csgraph.reverse_cuthill_mckee(Kb, symmetric_mode=True)
+            self.perm = np.concatenate([perm, np.arange(nk, n)])
+            Ap = A[self.perm][:, self.perm].tocsc()
+            self.lu = spla.splu(Ap, permc_spec="NATURAL", diag_pivot_thresh=0.0,
+                                options={"SymmetricMode": True})
+        else:
+            self.perm = None
+            self.lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                                options={"SymmetricMode": True})
         self.stats["factorizations"] += 1
         self.stats["factor_time_s"] += time.perf_counter() - t0
+
+    def _apply(self, b: np.ndarray) -> np.ndarray:
+        if self.perm is None:
+            return self.lu.solve(b)
+        x = np.empty_like(b)
+        x[self.perm] = self.lu.solve(b[self.perm])
+        return x
 
     def solve(self, A: sparse.spmatrix, b: np.ndarray) -> np.ndarray:
         t0 = time.perf_counter()
@@ -50,10 +65,12 @@ class ReusedFactorSolver:
         for attempt in range(2):
             if self.lu is None:
                 self.factor(A)
-            x = self.lu.solve(b)
-            for k in range(3):  # at most: direct, one GMRES cycle, one more after a refresh
+            x = self._apply(b)
+            for k in range(3):  # at most: direct, two GMRES cycles; then a refresh
                 r = b - A @ x
-                if np.linalg.norm(r) <= self.rtol * nb:
+                rn = np.linalg.norm(r)
+                if rn <= self.rtol * nb or (attempt == 1 and rn <= self.accept * nb):
+                    self.stats["inexact_solves"] += int(rn > self.rtol * nb)
                     self.stats["solve_time_s"] += time.perf_counter() - t0
                     return x
                 if k == 2:
@@ -66,7 +83,7 @@ class ReusedFactorSolver:
         raise RuntimeError("linear solve did not converge with a fresh factorisation")
 
     def _gmres_step(self, A, r, x, nb):
-        M = spla.LinearOperator(A.shape, matvec=self.lu.solve, dtype=float)
+        M = spla.LinearOperator(A.shape, matvec=self._apply, dtype=float)
         it = [0]
 
         def cb(_):

@@ -12,7 +12,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from skfem import Basis, ElementTriP2, ElementVector, MeshTri1
+from skfem import Basis, ElementTriP2, ElementVector, MeshTri1, MeshTri2
+
+from .geometry import curved_midpoints
 
 
 @dataclass
@@ -21,14 +23,14 @@ class Model:
 
     Attributes
     ----------
-    mesh : skfem.MeshTri1 (mm)
+    mesh : skfem.MeshTri2 (mm): the linear mesh with curved boundary facets (:mod:`fem.geometry`)
     basis : vector P2 basis on ``mesh``
     body : (nelements,) int, index into ``body_names``
     body_names : names of the bodies (physical surface names)
     facets : physical curve name → (nf,) mesh facet indices
     """
 
-    mesh: MeshTri1
+    mesh: MeshTri2
     basis: Basis
     body: np.ndarray
     body_names: tuple[str, ...]
@@ -60,9 +62,7 @@ class Model:
 
     def node_coords(self) -> np.ndarray:
         """(2, nverts + nfacets) reference coordinates of all P2 nodes (mm)."""
-        m = self.mesh
-        mid = 0.5 * (m.p[:, m.facets[0]] + m.p[:, m.facets[1]])
-        return np.hstack([m.p, mid])
+        return self.mesh.doflocs
 
     def facet_nodes(self, name: str) -> np.ndarray:
         """P2 nodes (vertices and midpoints) of a facet group."""
@@ -77,12 +77,18 @@ class Model:
                 "h_min_mm": float(h.min()), "h_max_mm": float(h.max()), "h_mean_mm": float(h.mean())}
 
 
-def from_arrays(p: np.ndarray, t: np.ndarray, body: np.ndarray, body_names, lines: dict[str, np.ndarray]) -> Model:
+def from_arrays(p: np.ndarray, t: np.ndarray, body: np.ndarray, body_names, lines: dict[str, np.ndarray],
+                curved: bool = True) -> Model:
     """Build a :class:`Model` from points (2, n), triangles (3, ne), body ids and named line segments.
+
+    ``curved``: boundary facets get curved midside nodes (isoparametric P2, :mod:`fem.geometry`).
 
     ``lines[name]`` is (2, nseg) vertex pairs; each must be a facet of the mesh.
     """
-    mesh = MeshTri1(np.ascontiguousarray(p, dtype=float), np.ascontiguousarray(t, dtype=np.int64))
+    lin = MeshTri1(np.ascontiguousarray(p, dtype=float), np.ascontiguousarray(t, dtype=np.int64))
+    mid = curved_midpoints(lin.p, lin.t, lin.facets, lin.f2t) if curved else \
+        0.5 * (lin.p[:, lin.facets[0]] + lin.p[:, lin.facets[1]])
+    mesh = MeshTri2(np.hstack([lin.p, mid]), lin.t)
     basis = Basis(mesh, ElementVector(ElementTriP2()))
     f = np.sort(mesh.facets, axis=0)
     nv = mesh.nvertices
@@ -102,7 +108,7 @@ def from_arrays(p: np.ndarray, t: np.ndarray, body: np.ndarray, body_names, line
     return Model(mesh, basis, np.asarray(body, dtype=np.int64), tuple(body_names), facets)
 
 
-def load_msh(path: str | Path, bodies: tuple[str, ...]) -> Model:
+def load_msh(path: str | Path, bodies: tuple[str, ...], curved: bool = True) -> Model:
     """Read a gmsh 4.1 mesh: triangles of the physical surfaces ``bodies``, every physical curve.
 
     Raises ValueError naming the missing group if a body is absent.
@@ -151,4 +157,4 @@ def load_msh(path: str | Path, bodies: tuple[str, ...]) -> Model:
         if (s < 0).any():
             continue  # curve of a body not kept (e.g. the cam contour)
         seg[n] = s
-    return from_arrays(p, t, body, bodies, seg)
+    return from_arrays(p, t, body, bodies, seg, curved)

@@ -80,6 +80,7 @@ class Problem:
 
     def __post_init__(self):
         self.KT = (self.dofmap.T.T @ self.K @ self.dofmap.T).tocsr()
+        self.Kabs = abs(self.K).tocsr()
         self.Cq = self.dofmap.Cq()
         nc = self.Cq.shape[0]
         # scale the constraint rows to the stiffness so that the saddle system is well balanced
@@ -126,7 +127,10 @@ class Problem:
         Ku = self.K @ u
         R = T.T @ (Ku - fc) - f_ext + self.cscale * (self.Cq.T @ mu)
         rc = self.cscale * (self.Cq @ q + self.uD_t * (self.dofmap.C @ self.dofmap.u_D))
-        ref = max(np.linalg.norm(Ku), np.linalg.norm(f_ext), np.linalg.norm(fc), 1e-30)
+        # reference force: the load, the internal and contact forces, and the round-off floor of
+        # K·u (the norm of |K|·|u|, times 1e-12/rtol so that it binds only near machine precision)
+        floor = 1e-12 / self.settings.rtol * np.linalg.norm(self.Kabs @ np.abs(u))
+        ref = max(np.linalg.norm(Ku), np.linalg.norm(f_ext), np.linalg.norm(fc), floor, 1e-30)
         return R, rc, ref, st, Kc
 
     # ------------------------------------------------------------------ one increment
@@ -161,22 +165,47 @@ class Problem:
             if not np.all(np.isfinite(dq)):
                 rec["reason"] = "singular tangent (non-finite update)"
                 return False
-            dmu = mu_new - self.mu
-            alpha, best = 1.0, None
-            for _ in range(s.line_search):
-                R1, rc1, _, _, _ = self.residual(self.q + alpha * dq, self.mu + alpha * dmu, f_ext)
-                n1 = np.sqrt(np.linalg.norm(R1) ** 2 + np.linalg.norm(rc1) ** 2)
-                if best is None or n1 < best[1]:
-                    best = (alpha, n1)
-                if n1 <= (1 - 1e-4 * alpha) * norm:
-                    break
-                alpha *= 0.5
-            alpha = best[0] if best[1] < norm else 1.0
+            alpha = self._line_search(dq, mu_new, f_ext, s.line_search)
+            rec.setdefault("alphas", []).append(alpha)
             self.q = self.q + alpha * dq
-            self.mu = self.mu + alpha * dmu
+            self.mu = mu_new
         rec["iterations"] = rec.get("iterations", 0) + s.max_newton
         rec["reason"] = f"Newton did not converge in {s.max_newton} iterations"
         return False
+
+    def _line_search(self, dq, mu, f_ext, maxit: int) -> float:
+        """Step length α ∈ (0, 1] where the directional derivative of the energy, s(α) = R(q + α·dq)·dq,
+        changes sign (Illinois regula falsi), α = 1 if the full step is still descending.
+
+        The problem is a minimisation (elastic energy + augmented-Lagrangian contact energy on the
+        linear constraint manifold), so s is monotone along the Newton direction; this stops the
+        cycling of the semi-smooth Newton between "all in" and "all out" active sets on flexible
+        bodies, where the pressures are tiny and the gap's curvature over one step exceeds p/ε.
+        """
+        def slope(a):
+            R, _, _, _, _ = self.residual(self.q + a * dq, mu, f_ext)
+            return float(R @ dq)
+
+        s0, s1 = slope(0.0), slope(1.0)
+        if s0 >= 0 or s1 <= 0:
+            return 1.0
+        a0, a1, side = 0.0, 1.0, 0
+        for _ in range(maxit):
+            a = (a0 * s1 - a1 * s0) / (s1 - s0)
+            sa = slope(a)
+            if abs(sa) <= 0.1 * abs(s0 if side == 0 else min(abs(s0), abs(s1))):
+                return a
+            if sa < 0:
+                a0, s0 = a, sa
+                if side == -1:
+                    s1 *= 0.5
+                side = -1
+            else:
+                a1, s1 = a, sa
+                if side == 1:
+                    s0 *= 0.5
+                side = 1
+        return a
 
     def increment(self, f_ext: np.ndarray, rec: dict) -> bool:
         """Newton + Uzawa at fixed load until residual and penetration are converged."""

@@ -34,9 +34,9 @@ class Surface:
     facets : (nf,) mesh facet indices
     X : (2, 3, nf) reference coordinates of the nodes (v0, v1, mid) (mm)
     dofs : (2, 3, nf) global DOFs (component, node, facet)
-    normal : (2, nf) outward unit normal of the reference facet
-    sign : (nf,) +1 if (v0 → v1) turned −90° is outward, else −1
-    length : (nf,) reference length (mm)
+    normal : (2, nf) outward unit normal of the reference facet at its midpoint
+    sign : (nf,) +1 if the tangent (v0 → v1) turned −90° is outward, else −1
+    length : (nf,) reference arc length (mm)
     """
 
     facets: np.ndarray
@@ -53,12 +53,14 @@ class Surface:
         m = model.mesh
         v0, v1 = m.facets[0, f], m.facets[1, f]
         X0, X1 = m.p[:, v0], m.p[:, v1]
-        X = np.stack([X0, X1, 0.5 * (X0 + X1)], axis=1)
+        X = np.stack([X0, X1, m.doflocs[:, m.nvertices + f]], axis=1)
         dofs = np.stack([model.basis.nodal_dofs[:, v0], model.basis.nodal_dofs[:, v1],
                          model.basis.facet_dofs[:, f]], axis=1)
-        d = X1 - X0
-        L = np.linalg.norm(d, axis=0)
-        nrm = np.stack([d[1], -d[0]]) / L
+        d = np.einsum("cif,i->cf", X, p2_line_shape_ds(0.5))  # tangent at the midpoint
+        nrm = np.stack([d[1], -d[0]]) / np.linalg.norm(d, axis=0)
+        xg, wg = np.polynomial.legendre.leggauss(6)
+        dX = np.einsum("cif,iq->cfq", X, p2_line_shape_ds(0.5 * (xg + 1)))
+        L = np.einsum("fq,q->f", np.linalg.norm(dX, axis=0), 0.5 * wg)  # arc length
         # outward: away from the centroid of the (unique, boundary) adjacent element
         el = m.f2t[0, f]
         cen = m.p[:, m.t[:, el]].mean(axis=1)
@@ -75,15 +77,23 @@ class Surface:
     def quadrature(self, nq: int = 4):
         """Gauss–Legendre points on every facet.
 
-        Returns s (nq,), N (3, nq), weights (nf, nq) = w·length (mm, times thickness later),
-        X (2, nf, nq) reference points.
+        Returns s (nq,), N (3, nq), weights (nf, nq) = w·|dX/ds| (mm, times thickness later),
+        X (2, nf, nq) reference points (on the curved facet).
         """
         xi, w = np.polynomial.legendre.leggauss(nq)
         s = 0.5 * (xi + 1.0)
         w = 0.5 * w
         N = p2_line_shape(s)
-        Xq = self.X[:, 0, :, None] * (1 - s) + self.X[:, 1, :, None] * s
-        return s, N, self.length[:, None] * w[None, :], Xq
+        Xq = np.einsum("cif,iq->cfq", self.X, N)
+        J = np.linalg.norm(np.einsum("cif,iq->cfq", self.X, p2_line_shape_ds(s)), axis=0)
+        return s, N, J * w[None, :], Xq
+
+    def normals(self, nq: int = 4) -> np.ndarray:
+        """(2, nf, nq) outward unit normals of the reference curve at the Gauss points."""
+        xi, _ = np.polynomial.legendre.leggauss(nq)
+        dX = np.einsum("cif,iq->cfq", self.X, p2_line_shape_ds(0.5 * (xi + 1.0)))
+        n = np.stack([dX[1], -dX[0]]) * self.sign[None, :, None]
+        return n / np.linalg.norm(n, axis=0)
 
     def curve_integral_rows(self, nq: int = 4) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Linear functionals of u on the curve: ∫u_x ds, ∫u_y ds, ∫(X×u) ds as (dofs, coefs)."""
@@ -110,7 +120,8 @@ def pressure_load(surface: Surface, pressure: float, thickness: float, ndof: int
     """
     s, N, w, Xq = surface.quadrature(nq)
     f = np.zeros(ndof)
+    nrm = surface.normals(nq)
     for c in range(2):
-        vals = -pressure * thickness * np.einsum("in,fn,f->fi", N, w, surface.normal[c])
+        vals = -pressure * thickness * np.einsum("in,fn,fn->fi", N, w, nrm[c])
         np.add.at(f, surface.dofs[c].T.ravel(), vals.ravel())
     return f

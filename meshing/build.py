@@ -28,22 +28,20 @@ from .loader import load
 from .model import build_and_mesh
 from .sizes import MeshSizes, sizes_for
 
-CAM_SPLINES = 8          # the cam contour: 8 splines (split on the axes and diagonals)
-CAM_POINTS = 160         # exact points per spline
-
 
 class MeshQualityError(ValueError):
     """The mesh breaks a quality threshold."""
 
 
-def cam_points(case: Case) -> list[np.ndarray]:
-    """The cam contour (inward parallel curve of the neutral ellipse at t/2) as CAM_SPLINES arrays."""
+def cam_points(case: Case, sag: float) -> np.ndarray:
+    """(n, 2) exact points of the cam contour (inward parallel curve of the neutral ellipse at t/2),
+    equally spaced in the ellipse's polar angle, n (a multiple of 8, so both axes are vertices)
+    such that the polygon's chord sagitta is at most ``sag`` (mm)."""
     ell = Ellipse.inextensible(case.r_m, case.a)
-    out = []
-    for k in range(CAM_SPLINES):
-        phi = np.linspace(2 * np.pi * k / CAM_SPLINES, 2 * np.pi * (k + 1) / CAM_SPLINES, CAM_POINTS + 1)
-        out.append(ell.contour(phi, offset=case.gear.t / 2.0))
-    return out
+    step = math.sqrt(8.0 * cam_min_radius(case) * sag)
+    n = 8 * math.ceil(ell.perimeter() / step / 8)
+    phi = 2 * np.pi * np.arange(n) / n
+    return ell.contour(phi, offset=case.gear.t / 2.0)
 
 
 def cam_area(case: Case) -> float:
@@ -52,6 +50,12 @@ def cam_area(case: Case) -> float:
     ell = Ellipse.inextensible(case.r_m, case.a)
     d = case.gear.t / 2.0
     return math.pi * ell.a * ell.b - d * ell.perimeter() + math.pi * d * d
+
+
+def cam_min_radius(case: Case) -> float:
+    """Smallest curvature radius of the cam contour: b²/a − t/2 (mm), at the major axis."""
+    ell = Ellipse.inextensible(case.r_m, case.a)
+    return ell.b**2 / ell.a - case.gear.t / 2.0
 
 
 def sector_distance(theta: float) -> float:
@@ -111,8 +115,8 @@ def mesh_design(case: Case, tooth_space, out_dir: str | Path, method: str = "", 
     fs_ring, cs_ring = fs.ring(), cs.ring()
     t1 = time.perf_counter()
     with atomic_path(out_dir / "model.msh") as tmp:
-        built = build_and_mesh(str(tmp), fs_ring, fs.r_bore, cs_ring, cs.outer_radius, cam_points(case), sizes,
-                               engaged)
+        built = build_and_mesh(str(tmp), fs_ring, fs.r_bore, cs_ring, cs.outer_radius,
+                               cam_points(case, sizes.sag), sizes, engaged)
         t2 = time.perf_counter()
         mesh, _ = load(tmp)
         summary = summarize(case, mesh, fs, cs, sizes)

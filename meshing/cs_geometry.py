@@ -12,6 +12,8 @@ carries names (an attribute ``names``, ``labels`` or ``kinds``, one string per p
 "fillet", "bottom", "tip", or "flank"/"convex"/"concave"/"line" — checked in that order) they are used; otherwise the pieces are classified
 geometrically: concentric arcs are tips or bottoms, arcs of radius ``fillet`` (the case's
 ``cs_profile.fillet``, relative 1e-6) next to a tip or bottom are fillets, the rest flanks.
+A fully rounded CS tip (no tip-circle piece: the two tip fillets meet on the tooth middle)
+has its tip fillets, the first and last pieces of the chain, in ``cs_tips``.
 """
 from __future__ import annotations
 
@@ -26,6 +28,22 @@ from conjugate.curves import Arc, Line, sample_chain
 from .chain import Labelled, end, polar_angle, rot, rotate_piece, signed_area, start
 
 CS_GROUPS = ("cs_tips", "cs_fillets", "cs_flanks", "cs_bottoms")
+MAX_CORNER = math.radians(30.0)   # largest direction change accepted where two pieces meet
+
+
+def _tangent(pc, at_end: bool) -> np.ndarray:
+    if isinstance(pc, Line):
+        d = np.subtract(pc.p1, pc.p0)
+        return d / np.linalg.norm(d)
+    th = pc.theta1 if at_end else pc.theta0
+    sg = math.copysign(1.0, pc.theta1 - pc.theta0)
+    return sg * np.array([-math.sin(th), math.cos(th)])
+
+
+def _turn(a, b) -> float:
+    """Direction change (rad) from the end of piece a to the start of piece b."""
+    ta, tb = _tangent(a, True), _tangent(b, False)
+    return abs(math.atan2(ta[0] * tb[1] - ta[1] * tb[0], float(ta @ tb)))
 
 
 def _group_of_label(label: str) -> str:
@@ -102,6 +120,12 @@ class CSRing:
             gap = float(np.linalg.norm(end(pieces[i]) - start(pieces[i + 1])))
             if gap > 1e-8:
                 raise ValueError(f"CS tooth space: piece {i} and {i + 1} do not meet (gap {gap:.3e} mm)")
+        for i in range(len(pieces)):
+            turn = _turn(pieces[i], pieces[(i + 1) % len(pieces)])
+            if turn > MAX_CORNER:
+                raise ValueError(f"CS tooth space: the chain turns by {math.degrees(turn):.1f}° between piece {i} "
+                                 f"and {(i + 1) % len(pieces)} (a cusp or fold-back; at most "
+                                 f"{math.degrees(MAX_CORNER):.0f}° accepted, the fitted chain is G1)")
         close = float(np.linalg.norm(rot(2 * half, start(pieces[0])) - end(pieces[-1])))
         if close > 1e-8:
             raise ValueError(f"CS tooth space does not close the ring: its end is {close:.3e} mm "
@@ -112,6 +136,13 @@ class CSRing:
             groups = tuple(_group_of_label(str(lb)) for lb in labels)
         else:
             groups = tuple(classify(pieces, case.cs_profile.fillet))
+        if "cs_tips" not in groups:
+            # fully rounded CS tip (no tip-circle piece): the tip fillets at both chain ends are the tips
+            groups = list(groups)
+            for i in (0, len(groups) - 1):
+                if groups[i] == "cs_fillets":
+                    groups[i] = "cs_tips"
+            groups = tuple(groups)
         names = tuple(str(x) for x in labels) if labels else tuple(f"piece{i}" for i in range(len(pieces)))
         ring = cls(zc=zc, pieces=pieces, groups=groups, outer_radius=case.mesh.cs_outer_radius, names=names)
         ring.check(case, source)

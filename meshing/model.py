@@ -1,9 +1,9 @@
 """The gmsh model: exact curves, the three surfaces, physical groups, size fields, the mesh.
 
 Geometry uses gmsh's built-in kernel: every Line piece is a gmsh line, every Arc a gmsh
-circle arc (start, centre, end); only the cam contour is a set of interpolating splines
-through densely sampled exact points (viewing and the rigid-cam option; contact uses the
-analytic contour). Consecutive pieces share their end point, so each ring is one closed
+circle arc (start, centre, end); only the cam contour is a polygon through densely sampled
+exact points, spaced so that its chord sagitta is at most the level's ``sag`` (viewing and
+the rigid-cam option; contact uses the analytic contour). Consecutive pieces share their end point, so each ring is one closed
 curve loop.
 
 Sizes come only from fields (points, curvature and boundary extension are switched off):
@@ -22,7 +22,7 @@ import numpy as np
 from conjugate.curves import Arc
 
 from .chain import Labelled
-from .sizes import MeshSizes
+from .sizes import MeshSizes, curve_size
 
 PHYSICAL_SURFACES = ("fs", "cs", "cam")
 PHYSICAL_CURVES = ("fs_bore", "fs_flanks", "fs_root_fillets", "fs_tips", "fs_roots", "cs_flanks", "cs_fillets",
@@ -56,6 +56,7 @@ def _options(gmsh) -> None:
     opt("Mesh.Binary", 0)
     opt("Mesh.SaveAll", 0)
     opt("Mesh.RandomSeed", 1)
+    opt("Mesh.LcIntegrationPrecision", 1e-3)
 
 
 class _Geo:
@@ -111,30 +112,16 @@ def _threshold(fld, curves: list[int], lengths: list[float], h_min: float, h_max
     return th
 
 
-def _body_field(gmsh, surface: int, items: list[tuple[Labelled, int]], engaged, fine_groups: tuple[str, ...],
-                fillet_groups: tuple[str, ...], sizes: MeshSizes, h_cap: float) -> int:
-    """Min of the body's fields, restricted to its surface (and its boundary)."""
+def _body_field(gmsh, surface: int, curves: list[tuple[int, float, float]], sizes: MeshSizes, h_cap: float) -> int:
+    """Min of Distance+Threshold fields (one per distinct curve size below the cap) and the cap,
+    restricted to the body's surface and its boundary. ``curves``: (tag, length, size)."""
     fld = gmsh.model.mesh.field
-    parts = []
-
-    def add(sel, h):
-        if sel:
-            parts.append(_threshold(fld, [t for _, t in sel], [lp.piece.length for lp, _ in sel], h, h_cap,
-                                    sizes.growth))
-
-    teeth = [(lp, t) for lp, t in items]
-    add(teeth, sizes.h_tooth)
-    add([(lp, t) for lp, t in items if lp.group in fine_groups and engaged(lp)], sizes.h_flank)
-    add([(lp, t) for lp, t in items if lp.group in fillet_groups and engaged(lp)], sizes.h_fillet)
-    # sagitta limit on every small arc, grouped by radius (all teeth are copies)
-    by_r: dict[float, list] = {}
-    for lp, t in items:
-        if isinstance(lp.piece, Arc):
-            by_r.setdefault(round(lp.piece.radius, 9), []).append((lp, t))
-    for r, sel in sorted(by_r.items()):
-        h = math.sqrt(8.0 * r * sizes.sag)
-        if h < min(h_cap, sizes.h_tooth):
-            add(sel, h)
+    by_h: dict[float, list[tuple[int, float]]] = {}
+    for tag, length, h in curves:
+        if h < h_cap * (1 - 1e-9):
+            by_h.setdefault(round(h, 12), []).append((tag, length))
+    parts = [_threshold(fld, [t for t, _ in sel], [L for _, L in sel], h, h_cap, sizes.growth)
+             for h, sel in sorted(by_h.items())]
     cap = fld.add("MathEval")
     fld.setString(cap, "F", repr(float(h_cap)))
     parts.append(cap)
@@ -148,11 +135,11 @@ def _body_field(gmsh, surface: int, items: list[tuple[Labelled, int]], engaged, 
 
 
 def build_and_mesh(path: str, fs_ring: list[Labelled], r_bore: float, cs_ring: list[Labelled], r_outer: float,
-                   cam_points: list[np.ndarray], sizes: MeshSizes, engaged) -> Built:
+                   cam_points: np.ndarray, sizes: MeshSizes, engaged) -> Built:
     """Build the three bodies in gmsh, mesh them (linear triangles) and write ``path`` (MSH 4.1).
 
-    ``cam_points``: the cam contour as a list of open point arrays (mm), consecutive arrays
-    sharing end points, the last ending at the first's start; one spline each.
+    ``cam_points``: (n, 2) exact points of the cam contour (mm), in order, not repeating the
+    first; the cam boundary is the closed polygon through them (one gmsh line per side).
     ``engaged(lp) -> bool`` tells which tooth curves are refined.
     """
     import gmsh
@@ -168,15 +155,9 @@ def build_and_mesh(path: str, fs_ring: list[Labelled], r_bore: float, cs_ring: l
         bore = g.circle(r_bore)
         b.cs_curves = g.closed_chain([lp.piece for lp in cs_ring])
         outer = g.circle(r_outer)
-        # cam: splines through exact points
-        first = g.point(cam_points[0][0])
-        prev = first
-        cam = []
-        for k, pts in enumerate(cam_points):
-            tags = [prev] + [g.point(q) for q in pts[1:-1]]
-            last = first if k == len(cam_points) - 1 else g.point(pts[-1])
-            cam.append(geo.addSpline(tags + [last]))
-            prev = last
+        # cam: a closed polygon through exact contour points (viewing / rigid option only)
+        cam_v = [g.point(q) for q in cam_points]
+        cam = [geo.addLine(cam_v[i], cam_v[(i + 1) % len(cam_v)]) for i in range(len(cam_v))]
         s_fs = geo.addPlaneSurface([geo.addCurveLoop(b.fs_curves), geo.addCurveLoop(bore)])
         s_cs = geo.addPlaneSurface([geo.addCurveLoop(outer), geo.addCurveLoop(b.cs_curves)])
         s_cam = geo.addPlaneSurface([geo.addCurveLoop(cam)])
@@ -198,17 +179,23 @@ def build_and_mesh(path: str, fs_ring: list[Labelled], r_bore: float, cs_ring: l
             b.group_tags[name] = gmsh.model.addPhysicalGroup(1, groups[name], name=name)
         b.groups = groups
 
-        f_fs = _body_field(gmsh, s_fs, list(zip(fs_ring, b.fs_curves)), engaged, ("fs_flanks",),
-                           ("fs_root_fillets",), sizes, sizes.h_rim)
-        f_cs = _body_field(gmsh, s_cs, list(zip(cs_ring, b.cs_curves)), engaged, ("cs_flanks",),
-                           ("cs_fillets",), sizes, sizes.h_cs_max)
+        def sized(ring, tags, cap):
+            # a curve never gets elements longer than itself (tiny root arcs between fillets)
+            return [(t, lp.piece.length, min(lp.piece.length,
+                                             curve_size(lp.group, getattr(lp.piece, "radius", None), engaged(lp),
+                                                        sizes, cap))) for lp, t in zip(ring, tags)]
+
+        def circle_sized(tags, group, radius, cap):
+            return [(t, math.pi * radius / 2, curve_size(group, radius, False, sizes, cap)) for t in tags]
+
+        f_fs = _body_field(gmsh, s_fs, sized(fs_ring, b.fs_curves, sizes.h_rim)
+                           + circle_sized(bore, "fs_bore", r_bore, sizes.h_rim), sizes, sizes.h_rim)
+        f_cs = _body_field(gmsh, s_cs, sized(cs_ring, b.cs_curves, sizes.h_cs_max)
+                           + circle_sized(outer, "cs_outer", r_outer, sizes.h_cs_max), sizes, sizes.h_cs_max)
+        cam_len = np.linalg.norm(np.roll(cam_points, -1, axis=0) - cam_points, axis=1)
+        f_cam = _body_field(gmsh, s_cam, [(t, float(L), min(float(L), sizes.h_cam)) for t, L in zip(cam, cam_len)],
+                            sizes, sizes.h_cam)
         fld = gmsh.model.mesh.field
-        cam_c = fld.add("MathEval")
-        fld.setString(cam_c, "F", repr(float(sizes.h_cam)))
-        f_cam = fld.add("Restrict")
-        fld.setNumber(f_cam, "InField", cam_c)
-        fld.setNumbers(f_cam, "SurfacesList", [s_cam])
-        fld.setNumber(f_cam, "IncludeBoundary", 1)
         top = fld.add("Min")
         fld.setNumbers(top, "FieldsList", [f_fs, f_cs, f_cam])
         fld.setAsBackgroundMesh(top)

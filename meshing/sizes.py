@@ -2,10 +2,11 @@
 
 A level fixes a target size on the engaged flanks, a number of elements along each engaged
 root fillet, sizes for the other teeth, the FS rim, the CS far field and the cam, and the
-largest chord sagitta accepted on any small arc (flanks, fillets): an arc of radius ρ gets
-at most h = √(8·ρ·sag), so a linear boundary edge deviates from the exact arc by ≤ sag.
-The sagitta bound keeps the meshed area and the contact surfaces exact to well below the
-sub-micrometre backlash the FEA resolves. Explicit ``[mesh]`` keys (non-zero) replace the
+largest chord sagitta accepted on the engaged flank arcs and on the large circles (tip,
+root, bottom, CS outer, cam contour): an arc of radius ρ gets at most h = √(8·ρ·sag), so a
+linear boundary edge deviates from the exact arc by ≤ sag. On the engaged flanks this keeps
+the contact surfaces within a fraction of the sub-micrometre backlash the FEA resolves; on
+the large circles it keeps the meshed areas exact (see ``curve_size``). Explicit ``[mesh]`` keys (non-zero) replace the
 level's values; ``h_rim`` is always capped at t/4 (at least 4 elements through the rim).
 """
 from __future__ import annotations
@@ -17,12 +18,13 @@ from casefile import Case
 
 # per level: h_flank (mm), fillet elements, h_tooth (mm), rim divisions, h_cs_max, h_cam (mm), sag (µm)
 LEVELS = {
-    "coarse": dict(h_flank=0.05, fillet_div=2, h_tooth=0.10, rim_div=4, h_cs_max=1.2, h_cam=0.5, sag_um=0.5),
-    "default": dict(h_flank=0.025, fillet_div=4, h_tooth=0.06, rim_div=5, h_cs_max=0.8, h_cam=0.4,
+    "coarse": dict(h_flank=0.05, fillet_div=1, h_tooth=0.10, rim_div=4, h_cs_max=1.2, h_cam=1.5, sag_um=0.5),
+    "default": dict(h_flank=0.025, fillet_div=2, h_tooth=0.06, rim_div=5, h_cs_max=0.8, h_cam=1.0,
                     sag_um=0.1),
-    "fine": dict(h_flank=0.012, fillet_div=8, h_tooth=0.04, rim_div=7, h_cs_max=0.5, h_cam=0.3, sag_um=0.03),
+    "fine": dict(h_flank=0.012, fillet_div=4, h_tooth=0.04, rim_div=7, h_cs_max=0.5, h_cam=0.8, sag_um=0.03),
 }
-GROWTH = 0.3      # size increase per unit distance away from a refined curve (mm/mm)
+FAR_SAG = 4.0     # sagitta factor on the flanks outside the engagement sectors
+GROWTH = 0.5      # size increase per unit distance away from a refined curve (mm/mm)
 
 
 @dataclass(frozen=True)
@@ -64,3 +66,29 @@ def sizes_for(case: Case, fillet_length: float, level: str | None = None) -> Mes
     return MeshSizes(level=level or mk.level, h_flank=h_flank, h_fillet=h_fillet, h_tooth=h_tooth,
                      h_rim=h_rim, h_cs_max=pick("h_cs_max", lv["h_cs_max"]), h_cam=pick("h_cam", lv["h_cam"]),
                      sag=pick("sag_um", lv["sag_um"]) * 1e-3)
+
+
+SAG_GROUPS = ("fs_tips", "fs_roots", "fs_bore", "cs_tips", "cs_bottoms", "cs_outer", "cam_contour")
+
+
+def curve_size(group: str, radius: float | None, engaged: bool, sizes: MeshSizes, h_cap: float) -> float:
+    """Target element size on one boundary curve (mm).
+
+    Engaged flanks: h_flank, sagitta-limited on arcs (other flanks: h_tooth, limited by a
+    FAR_SAG times looser sagitta); engaged fillets: h_fillet; other tooth
+    curves: h_tooth; tip/root/bottom circles, bore, CS outer circle, cam: the body's cap,
+    sagitta-limited. Never above the body's cap ``h_cap``.
+    """
+    if group.endswith("flanks"):
+        h = sizes.h_flank if engaged else sizes.h_tooth
+        if radius is not None:   # the other teeth: a 4× looser sagitta (meshed area, not contact)
+            h = min(h, math.sqrt(8.0 * radius * sizes.sag * (1.0 if engaged else FAR_SAG)))
+    elif group.endswith("fillets"):
+        h = sizes.h_fillet if engaged else sizes.h_tooth
+    elif group in SAG_GROUPS:
+        h = h_cap if group in ("fs_bore", "cs_outer", "cam_contour") else sizes.h_tooth
+        if radius is not None:
+            h = sizes.arc_size(radius, h)
+    else:
+        raise ValueError(f"no size rule for curve group {group!r}")
+    return min(h, h_cap)

@@ -48,10 +48,13 @@ def test_recovers_exact_chain(mode):
 
 
 def test_direct_join_is_found():
-    """Points with no straight stretch: the fitted line length goes to ~0 (L >= 0 bound active)."""
+    """Points with no straight stretch: the fitted line length goes to ~0. A line of length L
+    between tangent arcs moves the curve by only ~L²/ρ, so L is identifiable to ~sqrt(ρ·dev):
+    with dev < 1e-4 µm that is < 0.1 µm."""
     f = FlankFit(0.29, 25.79, -1.37, 0.0, 0.62, 0.50)
     r = fit_flank(chain_points(f, L=0.0), "lsq")
-    assert r.fit.L < 1e-6 and abs(r.fit.rho_c - 0.62) < 1e-6 and abs(r.fit.rho_v - 0.50) < 1e-6
+    assert r.max_um < 1e-4
+    assert r.fit.L < 1e-4 and abs(r.fit.rho_c - 0.62) < 1e-6 and abs(r.fit.rho_v - 0.50) < 1e-6
 
 
 def test_clearance_fit_never_cuts_a_point_and_lsq_is_balanced():

@@ -152,3 +152,23 @@ def test_approximate_converges_to_precise_as_w0_vanishes(case160):
     print("\nzone-bound errors (deg)", errs_b, "rates", rb, "\nCS point errors (mm)", errs_q, "rates", rq)
     assert all(0.8 < r < 1.3 for r in rb), rb
     assert all(1.6 < r < 2.4 for r in rq), rq
+
+
+@pytest.mark.parametrize("method", ["precise", "approximate"])
+def test_no_root_missed_by_the_tracer(solutions, method):
+    """Brute force: every sign change of f(u, ·) on a dense x grid, at many u, lies on a traced branch."""
+    res = solutions[method]
+    mesh = Meshing(res.flank, res.kinematics, 1)
+    from conjugate.branches import solve_x
+
+    u = np.linspace(0, res.flank.length, 97)
+    x = np.linspace(-np.pi / 2, np.pi / 2, 20001)
+    F = mesh.f(u[:, None], x[None, :])
+    iu, ix = np.nonzero(np.sign(F[:, :-1]) != np.sign(F[:, 1:]))
+    roots = solve_x(mesh, u[iu], 0.5 * (x[ix] + x[ix + 1]))
+    traced = np.concatenate([np.column_stack([b.u / res.flank.length, b.x]) for b in res.branches])
+    # distance in (u/L, x) from each brute-force root to the traced polyline vertices
+    d = np.min(np.hypot(traced[None, :, 0] - (u[iu] / res.flank.length)[:, None],
+                        traced[None, :, 1] - roots[:, None]), axis=1)
+    assert len(roots) > 100
+    assert np.max(d) < 0.02   # vertex spacing of the traced branches is ~0.005 in these units

@@ -27,8 +27,9 @@ def precise():
     res = solve(CASE, "precise")
     p = res.points()
     q = np.column_stack([p["x2"], p["y2"]])
-    fr = fit_flank(q, "clearance")
-    ts = CSToothSpace.from_case(CASE, fr.fit, "precise")
+    from conjugate.cs_profile import build_profile
+
+    fr, ts = build_profile(CASE, "precise", q)     # as the pipeline does (clearance + tip-corner trace)
     zones = [z.phi1_deg for z in res.zones if z.flank == "right"]
     return p, q, fr, ts, zones
 
@@ -88,21 +89,24 @@ def test_placement_reproduces_single_tooth_and_is_periodic():
 
 
 def test_exact_conjugate_polyline_gives_zero_backlash(precise):
-    """CS = the conjugate points themselves (polyline, no fit): in the zones |backlash| is at most
-    the polyline's chord sag + the spacing error, measured here as < 2e-3 µm."""
-    p, q, *_ , zones = precise
+    """CS = the conjugate points themselves joined by straight segments (no fit), closed by the
+    bottom circle's level: in both zones |backlash| ≤ the polyline's chord sag
+    h_max²/(8·ρ_min) (h_max: largest point spacing, ρ_min = 0.2 mm: smallest curvature radius
+    of the conjugate profile), about 4e-3 µm here; measured ≈ 7e-4 µm."""
+    p, q, fr, ts, zones = precise
+    Rb = ts.r_bottom
     right = [Line(tuple(a), tuple(b)) for a, b in zip(q[:-1], q[1:])]
     left = [Line((-b[0], b[1]), (-a[0], a[1])) for a, b in zip(q[:-1], q[1:])][::-1]
-    chain = tuple(left) + (Line((-q[0, 0], q[0, 1]), tuple(q[0])),) + tuple(right)
-    cs = Chain.from_pieces(chain, "right")
+    top = (Line((-q[0, 0], q[0, 1]), (-q[0, 0], Rb)), Line((-q[0, 0], Rb), (q[0, 0], Rb)),
+           Line((q[0, 0], Rb), tuple(q[0])))
+    cs = Chain.from_pieces(tuple(left) + top + tuple(right), "right")
     kin = Kinematics.from_case(CASE, "precise")
-    lo, hi = zones[1]
-    x = np.radians(np.linspace(lo + 0.5, hi - 0.5, 25))
+    x = np.radians(np.concatenate([np.linspace(lo + 0.05, hi - 0.05, 15) for lo, hi in zones]))
     mo = kin(x)
     g = chain_gap(FS, cs, mo.beta, mo.p).gap * 1e3
-    seg = np.linalg.norm(np.diff(q, axis=0), axis=1).max()
-    sag_um = seg**2 / (8 * 0.3) * 1e3
-    assert np.abs(g).max() < max(2e-3, 4 * sag_um), (np.abs(g).max(), sag_um)
+    h = np.linalg.norm(np.diff(q, axis=0), axis=1).max()
+    sag_um = h**2 / (8 * 0.2) * 1e3
+    assert np.abs(g).max() <= sag_um, (np.abs(g).max(), sag_um)
 
 
 def test_fitted_backlash_bounded_by_fit_residual_and_symmetric(precise):
@@ -120,3 +124,30 @@ def test_fitted_backlash_bounded_by_fit_residual_and_symmetric(precise):
             assert abs(s[k] - stats[0][k]) < 1e-9
     assert stats[0]["max_um"] <= fr.max_um + 1e-3
     assert stats[0]["min_um"] >= -fr.max_um - 1e-3
+
+
+def test_clearance_fit_keeps_clear_of_conjugate_points_and_tip_corner(precise):
+    """The clearance fit cuts neither a conjugate point nor the FS tip-corner trace (which
+    bounds the swept region beyond zone II's tip end); without the corner constraint the fitted
+    convex arc cuts that trace (this is what the constraint is for)."""
+    from conjugate.cs_profile import build_profile, keep_out_points
+
+    p, q, *_ = precise
+    ko = keep_out_points(CASE, "precise", q)
+    assert len(ko) > 100
+    fr, _ = build_profile(CASE, "precise", q)
+    assert fr.deviation_um.min() > -1e-6 and fr.fit.deviation(ko).min() * 1e3 > -1e-6
+    plain = fit_flank(q, "clearance")
+    assert plain.fit.deviation(ko).min() * 1e3 < -0.05
+
+
+def test_precise_design_has_no_interference_under_its_own_kinematics(precise):
+    """Engaged pairs of the precise design: overlap, if any, below 1 nm (the spacing of the
+    constraint points), i.e. the design is interference-free to the resolution of its input."""
+    p, q, fr, ts, zones = precise
+    cs = Chain.from_pieces(ts.pieces, "right")
+    kin = Kinematics.from_case(CASE, "precise")
+    x = np.radians(np.concatenate([np.linspace(lo, hi, 400) for lo, hi in zones]))
+    mo = kin(x)
+    g = chain_gap(FS, cs, mo.beta, mo.p).gap * 1e3
+    assert g.min() > -1e-3 and g.max() <= fr.max_um + 1e-3

@@ -65,3 +65,53 @@ def test_json_round_trip(tmp_path):
 def test_bad_fillet_rejected():
     with pytest.raises(ValueError, match="fillet"):
         CSToothSpace(FIT, 162, 26.02, 25.35, 0.5)
+
+
+# ---------------------------------------------------------------------------- case keys of this stage
+@pytest.mark.parametrize("section,key,value,rule", [
+    ("cs_profile", "fit", "spline", "'clearance'"),
+    ("cs_profile", "c_tip", -0.01, "> 0"),
+    ("cs_profile", "fillet", 0.0, "> 0"),
+    ("backlash", "step_deg", 0.0, "(0, 10]"),
+    ("backlash", "contact_tol_um", -1.0, "> 0"),
+    ("backlash", "interference_tol_um", 0.5, "[0, 0.1]"),
+])
+def test_stage_case_keys_validated(section, key, value, rule):
+    import tomllib
+
+    from casefile import CaseError, load_case_dict
+
+    raw = tomllib.loads(open("cases/dca160.toml").read())
+    raw.setdefault(section, {})[key] = value
+    with pytest.raises(CaseError) as ei:
+        load_case_dict(raw, source="bad.toml")
+    assert ei.value.key == f"{section}.{key}" and rule in str(ei.value)
+
+
+def test_resolved_defaults():
+    assert CASE.cs_profile.c_tip == pytest.approx(0.05 * CASE.gear.m)
+    assert CASE.cs_profile.fit == "clearance" and CASE.backlash.step_deg == 0.25
+
+
+def test_dxf_round_trip(tmp_path):
+    """The DXF holds every piece as a true ARC / LINE whose end points are the pieces' (1e-9 mm)."""
+    import ezdxf
+
+    from conjugate.backlash import fs_tooth_pieces
+    from conjugate.dxf import write_dxf
+
+    ts = CSToothSpace.from_case(CASE, FIT_REACH, "precise")
+    path = write_dxf(CASE, ts, tmp_path / "p.dxf")
+    msp = ezdxf.readfile(path).modelspace()
+    ends = {"CS_TOOTH_SPACE": [], "FS_TOOTH": []}
+    for e in msp:
+        a, b = (e.start_point, e.end_point) if e.dxftype() == "ARC" else (e.dxf.start, e.dxf.end)
+        ends[e.dxf.layer].append(sorted([(round(a.x, 9), round(a.y, 9)), (round(b.x, 9), round(b.y, 9))]))
+    want_cs = [sorted([tuple(np.round(pc.p0, 9)), tuple(np.round(pc.p1, 9))]) for pc in ts.pieces]
+    fs = fs_tooth_pieces(DCAFlank.from_case(CASE))
+    want_fs = [sorted([(round(pc.p0[0], 9), round(pc.p0[1] + CASE.a, 9)), (round(pc.p1[0], 9), round(pc.p1[1] + CASE.a, 9))])
+               for pc in fs]
+    for got, want in ((ends["CS_TOOTH_SPACE"], want_cs), (ends["FS_TOOTH"], want_fs)):
+        assert len(got) == len(want)
+        for w in want:
+            assert any(np.allclose(np.array(g, float), np.array(w, float), atol=2e-9) for g in got)

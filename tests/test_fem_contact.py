@@ -1,0 +1,74 @@
+"""Contact against closed-form solutions: Hertz line contact and a two-ring shrink fit."""
+import numpy as np
+
+from fem import elasticity, meshes
+from fem.constraints import ConstraintBuilder, mean_motion_rows
+from fem.contact import ContactPair
+from fem.material import Material
+from fem.rigid import RigidPlane
+from fem.solver import Problem, Settings, Step
+from fem.surface import Surface
+
+E, NU = 206000.0, 0.3
+
+
+def test_hertz_cylinder_on_rigid_flat_plane_stress():
+    """Half disc R = 10 mm pressed on a rigid flat by a prescribed approach (plane stress, E* = E).
+
+    With the measured load P (N/mm): a = √(4PR/(πE*)), p0 = 2P/(πa), p(x) = p0√(1 − x²/a²).
+    Tolerances: peak pressure and half-width 3 %, distribution 5 % pointwise over |x| ≤ 0.8a;
+    penetration at convergence ≤ 0.05 µm (augmented Lagrangian)."""
+    R = 10.0
+    m = meshes.half_disc(R, 1.0, 0.02, 0.8)
+    K = elasticity.stiffness(m, {"disc": Material(E, NU)}, 1.0)
+    top = m.node_dofs(m.facet_nodes("disc_top"))
+    cb = ConstraintBuilder(m.ndof)
+    cb.prescribe(top[1], -0.04)
+    cb.prescribe(top[0], 0.0)
+    dm = cb.build()
+    pair = ContactPair("hertz", Surface.from_model(m, "disc_arc"), RigidPlane((0, 0), (0, 1)), 1.0, m.ndof,
+                       eps=10 * E / 0.02)
+    pr = Problem(K, dm, [pair], Settings(max_penetration=0.05e-3))
+    pr.run_step(Step("load", 2, apply=lambda t: np.zeros(dm.nq), u_D_scale=lambda t: t))
+    st = pair.evaluate(pr.u())
+    assert pair.penetration(st) <= 0.05e-3
+    P = np.sum(pair.w * st.p)
+    a = np.sqrt(4 * P * R / (np.pi * E))
+    p0 = 2 * P / (np.pi * a)
+    assert 0.02 < a / R < 0.1  # a genuine small-contact regime
+    x, p = st.x[0].ravel(), st.p.ravel()
+    assert abs(p.max() / p0 - 1) < 0.03
+    a_fe = np.abs(x[p > 0]).max()
+    assert abs(a_fe / a - 1) < 0.03
+    c = np.abs(x) <= 0.8 * a
+    ph = p0 * np.sqrt(1 - x[c] ** 2 / a**2)
+    assert np.abs(p[c] / ph - 1).max() < 0.05
+    # the vertical force balances the reaction on the prescribed top
+    assert abs(pair.force_vector(st)[1] - P) < 1e-9 * P
+
+
+def test_shrink_fit_two_rings_deformable_master():
+    """Inner ring 10–15.05 mm (E = 100 GPa, ν = 0.25) in an outer ring 15–25 mm (206 GPa, 0.3):
+    radial interference δ = 0.05 mm on non-matching meshes. Lamé: δ = p·b[(1/E_o)((c²+b²)/(c²−b²)+ν_o)
+    + (1/E_i)((b²+a²)/(b²−a²)−ν_i)]. Pressure within 1 % at every slave point; forces balance."""
+    a, b, c, d = 10.0, 15.0, 25.0, 0.05
+    m = meshes.two_rings(a, b, b + d, c, 1.0, 0.3)
+    mats = {"outer": Material(206000.0, 0.3), "inner": Material(100000.0, 0.25)}
+    K = elasticity.stiffness(m, mats, 1.0)
+    cb = ConstraintBuilder(m.ndof)
+    mean_motion_rows(cb, Surface.from_model(m, "inner_in"), "inner")
+    mean_motion_rows(cb, Surface.from_model(m, "outer_out"), "outer")
+    dm = cb.build()
+    pair = ContactPair("fit", Surface.from_model(m, "inner_out"), Surface.from_model(m, "outer_in"), 1.0,
+                       m.ndof, eps=10 * 206000 / 0.3, search_radius=0.1)
+    pr = Problem(K, dm, [pair])
+    pr.run_step(Step("fit", 1, apply=lambda t: np.zeros(dm.nq)))
+    st = pair.evaluate(pr.u())
+    bb = b + d / 2
+    pex = d / (bb / 206000.0 * ((c**2 + bb**2) / (c**2 - bb**2) + 0.3)
+               + bb / 100000.0 * ((bb**2 + a**2) / (bb**2 - a**2) - 0.25))
+    assert np.abs(st.p / pex - 1).max() < 0.01
+    assert pair.penetration(st) <= 0.05e-3
+    F = pair.force_vector(st)
+    assert np.hypot(*F) < 1e-5 * pex * 2 * np.pi * bb
+    assert max(abs(v) for v in pr.reaction_rows().values()) < 1e-5 * pex * 2 * np.pi * bb

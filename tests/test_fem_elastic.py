@@ -1,0 +1,83 @@
+"""Plane-stress P2 elasticity against exact solutions: patch test and Lamé's thick cylinder."""
+import numpy as np
+import pytest
+
+from fem import elasticity, meshes
+from fem.constraints import ConstraintBuilder, mean_motion_rows
+from fem.material import Material
+from fem.recovery import nodal_stress, principal, von_mises
+from fem.solver import Problem, Step
+from fem.surface import Surface, pressure_load
+
+E, NU = 206000.0, 0.3
+
+
+def _solve_static(model, K, cb, f=None):
+    pr = Problem(K, cb.build(), [])
+    fq = pr.dofmap.T.T @ f if f is not None else np.zeros(pr.dofmap.nq)
+    pr.run_step(Step("static", 1, apply=lambda t: t * fq, u_D_scale=lambda t: t))
+    return pr
+
+
+def test_patch_linear_field_exact():
+    """A linear displacement on the boundary of an unstructured mesh is reproduced to round-off,
+    and so is the constant stress it implies (P2, isoparametric boundary)."""
+    m = meshes.rectangle(2.0, 1.0, 0.3)
+    mat = {"plate": Material(E, NU)}
+    K = elasticity.stiffness(m, mat, 1.0)
+    X = m.node_coords()
+    A = np.array([[1e-3, 2e-3], [-5e-4, 3e-3]])
+    c = np.array([1e-3, -2e-3])
+    d = m.node_dofs(np.arange(X.shape[1]))
+    uex = np.zeros(m.ndof)
+    uu = A @ X + c[:, None]
+    uex[d[0]], uex[d[1]] = uu
+    bd = m.node_dofs(m.facet_nodes("plate_boundary")).ravel()
+    cb = ConstraintBuilder(m.ndof)
+    cb.prescribe(bd, uex[bd])
+    pr = _solve_static(m, K, cb)
+    err = np.abs(pr.u() - uex).max() / np.abs(uex).max()
+    assert err < 1e-12, err
+    lam, mu = Material(E, NU).plane_stress_lame()
+    exx, eyy, gxy = A[0, 0], A[1, 1], A[0, 1] + A[1, 0]
+    s_ex = np.array([lam * (exx + eyy) + 2 * mu * exx, lam * (exx + eyy) + 2 * mu * eyy, mu * gxy])
+    S = nodal_stress(m, mat, pr.u())
+    assert np.abs(S - s_ex[:, None]).max() / np.abs(s_ex).max() < 1e-10
+
+
+def test_lame_thick_cylinder_plane_stress():
+    """Internal pressure p on a ring a = 10, b = 20 mm: σθ(a) = p(b² + a²)/(b² − a²) within 0.5 %
+    at every bore node (recovered nodal stress), u_r(a) within 0.1 %; rigid modes held by the
+    bore's mean translation/rotation, whose reactions must vanish."""
+    a, b, p = 10.0, 20.0, 100.0
+    m = meshes.ring(a, b, 1.0, h_in=0.25)
+    mat = {"ring": Material(E, NU)}
+    K = elasticity.stiffness(m, mat, 1.0)
+    sin = Surface.from_model(m, "ring_in")
+    cb = ConstraintBuilder(m.ndof)
+    mean_motion_rows(cb, sin, "bore")
+    pr = _solve_static(m, K, cb, pressure_load(sin, p, 1.0, m.ndof))
+    u = pr.u()
+    nodes = m.facet_nodes("ring_in")
+    dd, XX = m.node_dofs(nodes), m.node_coords()[:, nodes]
+    th = np.arctan2(XX[1], XX[0])
+    S = nodal_stress(m, mat, u)[:, nodes]
+    s_th = S[0] * np.sin(th) ** 2 + S[1] * np.cos(th) ** 2 - 2 * S[2] * np.sin(th) * np.cos(th)
+    s_ex = p * (b**2 + a**2) / (b**2 - a**2)
+    assert np.abs(s_th / s_ex - 1).max() < 0.005
+    ur = (u[dd[0]] * XX[0] + u[dd[1]] * XX[1]) / np.hypot(*XX)
+    ur_ex = p * a**2 / (E * (b**2 - a**2)) * ((1 - NU) * a + (1 + NU) * b**2 / a)
+    assert np.abs(ur / ur_ex - 1).max() < 1e-3
+    assert max(abs(v) for v in pr.reaction_rows().values()) < 1e-6 * p * a
+    # von Mises / principal at the bore: σr = −p, σθ = s_ex
+    s1, s2 = principal(S)
+    assert np.allclose(s1, s_ex, rtol=5e-3) and np.allclose(s2, -p, rtol=0.05, atol=2.0)
+    vm_ex = np.sqrt(s_ex**2 + s_ex * p + p**2)
+    assert np.abs(von_mises(S) / vm_ex - 1).max() < 0.005
+
+
+def test_material_rejects_bad_values():
+    with pytest.raises(ValueError):
+        Material(-1.0, 0.3)
+    with pytest.raises(ValueError):
+        Material(1.0, 0.5)

@@ -1,0 +1,241 @@
+"""Exact FS/CS ring geometry, the checks run before gmsh, sizes and the [mesh] case keys.
+
+No gmsh here: everything is analytic geometry, each checked against an independent
+construction (circle equations, shapely polygons of dense exact samples, the kinematics).
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+
+from casefile import CaseError, load_case, load_case_dict
+from conjugate.curves import Arc, Line, sample_chain
+from conjugate.kinematics import Kinematics, rotate
+from meshing.build import cam_area, cam_points, prepare
+from meshing.chain import check_closed, distance_to_piece, signed_area
+from meshing.cs_geometry import CSRing
+from meshing.fs_geometry import fs_tooth, max_root_fillet
+from meshing.interference import InterferenceError, assembly_poses, overlap
+from meshing.sizes import sizes_for
+
+from cs_fixture import fixture_tooth_space
+
+CASE = Path(__file__).resolve().parent.parent / "cases" / "dca160.toml"
+
+
+@pytest.fixture(scope="module")
+def case():
+    return load_case(CASE)
+
+
+def _raw():
+    return tomllib.loads(CASE.read_text())
+
+
+def _with(section, **kw):
+    raw = _raw()
+    raw.setdefault(section, {}).update(kw)
+    return load_case_dict(raw)
+
+
+def _tangent(pc, at_end):
+    if isinstance(pc, Line):
+        d = np.subtract(pc.p1, pc.p0)
+        return d / np.linalg.norm(d)
+    th = pc.theta1 if at_end else pc.theta0
+    return math.copysign(1, pc.theta1 - pc.theta0) * np.array([-math.sin(th), math.cos(th)])
+
+
+def _richardson(pieces) -> float:
+    a1 = shapely.Polygon(sample_chain(tuple(pieces), 0.001)).area
+    a2 = shapely.Polygon(sample_chain(tuple(pieces), 0.0005)).area
+    return a2 + (a2 - a1) / 3.0
+
+
+# ---------------------------------------------------------------- FS tooth
+def test_fillet_is_tangent_to_concave_arc_and_root_circle(case):
+    """Centre distances |c| = R_r + r_f, |c − Cf| = ρf − r_f, tangent points on both circles (1e-12 mm)."""
+    t = fs_tooth(case)
+    c, rf = np.array(t.root_fillet.center), t.fillet
+    cf, rho = np.array(t.concave.center), t.concave.radius
+    assert abs(np.linalg.norm(c) - (t.r_root + rf)) < 1e-12
+    assert abs(np.linalg.norm(c - cf) - (rho - rf)) < 1e-12
+    assert abs(np.linalg.norm(np.array(t.root_fillet.p1)) - t.r_root) < 1e-12      # ends on the root circle
+    assert abs(np.linalg.norm(np.array(t.root_fillet.p0) - cf) - rho) < 1e-12      # starts on the concave circle
+
+
+def test_outline_is_g1_except_at_tip_corners(case):
+    """Unit tangents continuous (1e-9 rad) at every joint except the tip corners (a real corner)."""
+    pieces = [p for p, _, _ in fs_tooth(case).pitch()]
+    roles = [r for _, _, r in fs_tooth(case).pitch()]
+    n = len(pieces)
+    for i in range(n):
+        a, b = pieces[i], pieces[(i + 1) % n] if i + 1 < n else None
+        if b is None:
+            continue
+        ta, tb = _tangent(a, True), _tangent(b, False)
+        kink = abs(math.atan2(ta[0] * tb[1] - ta[1] * tb[0], ta @ tb))
+        if "tip" in (roles[i], roles[i + 1]):
+            assert kink > 1e-3          # the tip corner stays a corner
+        else:
+            assert kink < 1e-9, (roles[i], roles[i + 1], kink)
+
+
+def test_tip_corner_on_tip_circle_and_flank(case):
+    t = fs_tooth(case)
+    T = np.array(t.convex.p0)
+    assert abs(np.linalg.norm(T) - t.r_tip) < 1e-12
+    assert abs(np.linalg.norm(T - np.array(t.convex.center)) - t.convex.radius) < 1e-12
+    # the S1 corner of DCAFlank (on the line y = y_tip) lies just above the tip circle: the arc is trimmed
+    assert T[1] < t.r_tip and 0 < t.tip_half_angle < math.pi / case.gear.zf
+
+
+def test_ring_closed_simple_and_area_matches_dense_polygon(case):
+    """Green's-theorem area (exact) vs shapely areas of dense exact samplings.
+
+    A polygon through points spaced ds misses Σ Δθ·ds²/12 (O(ds²)): with ds = 1 and 0.5 µm,
+    Richardson extrapolation removes that term, leaving O(ds⁴) ≈ 1e-9 relative."""
+    t = fs_tooth(case)
+    ring = [lp.piece for lp in t.ring()]
+    check_closed(ring, 1e-12, "fs")
+    assert shapely.Polygon(sample_chain(tuple(ring), 0.002)).is_valid
+    assert abs(_richardson(ring) - math.pi * t.r_bore**2 - t.area()) / t.area() < 1e-8
+
+
+def test_green_area_of_pieces():
+    """Arc formula against the analytic sector + triangles of a half disc."""
+    r = 2.0
+    chain = [Arc((1.0, 0.5), r, 0.0, math.pi), Line((1.0 - r, 0.5), (1.0 + r, 0.5))]
+    assert abs(signed_area(chain) - math.pi * r * r / 2) < 1e-14
+
+
+def test_cam_area_against_polygon(case):
+    """Steiner's formula for the parallel curve vs a 2^17-gon of exact contour points."""
+    pts = cam_points(case, 1e-9)
+    assert abs(shapely.Polygon(pts).area - cam_area(case)) / cam_area(case) < 1e-9
+
+
+def test_root_fillet_that_does_not_fit_is_caught(case):
+    rmax = max_root_fillet(case)
+    assert 0.02 < rmax < 0.03
+    fs_tooth(_with("dca", root_fillet=rmax * 0.999))
+    with pytest.raises(CaseError, match="root fillet does not fit") as e:
+        fs_tooth(_with("dca", root_fillet=rmax * 1.001))
+    assert e.value.key == "dca.root_fillet" and f"{rmax:.4f}" in str(e.value)
+    with pytest.raises(CaseError, match="dca.root_fillet"):
+        fs_tooth(_with("dca", root_fillet=0.3 * case.gear.m))      # the schema default is too big here
+    with pytest.raises(CaseError, match="smaller than the concave arc radius"):
+        fs_tooth(_with("dca", root_fillet=0.7))
+
+
+def test_overlapping_teeth_are_caught():
+    with pytest.raises(CaseError, match="dca.sp"):
+        _with("dca", sp=0.75)
+
+
+# ---------------------------------------------------------------- CS ring
+def test_cs_fixture_ring(case):
+    ts = fixture_tooth_space(case)
+    cs = CSRing.from_tooth_space(ts, case)
+    assert set(cs.groups) == {"cs_tips", "cs_fillets", "cs_flanks", "cs_bottoms"}
+    ring = [lp.piece for lp in cs.ring()]
+    check_closed(ring, 1e-9, "cs")
+    inner = _richardson(ring)
+    assert abs((math.pi * cs.outer_radius**2 - inner) - cs.area()) / cs.area() < 1e-9
+
+
+def test_cs_geometric_classification_matches_labels(case):
+    ts = fixture_tooth_space(case)
+    from meshing.cs_geometry import _group_of_label, classify
+
+    assert classify(ts.pieces, 0.02) == [_group_of_label(x) for x in ts.labels]
+
+
+def test_bad_cs_chains_are_caught(case):
+    ts = fixture_tooth_space(case)
+    with pytest.raises(ValueError, match="−π/zc to \\+π/zc"):
+        CSRing.from_tooth_space(ts.pieces[1:], case)
+    # a chain that folds back on itself (cusp)
+    p = list(ts.pieces)
+    p[3] = Line(p[3].p1, p[3].p0)
+    with pytest.raises(ValueError, match="do not meet|turns by"):
+        CSRing.from_tooth_space(p, case)
+    with pytest.raises(CaseError, match="mesh.cs_outer_radius"):
+        CSRing.from_tooth_space(ts, _with("mesh", cs_outer_radius=26.5))
+
+
+def test_cs_tooth_spaces_that_overlap_are_caught(case):
+    """A tooth space scaled wider than one pitch crosses its neighbours."""
+    ts = fixture_tooth_space(case, gap=0.05, depth=0.4)
+    from meshing.chain import rot
+
+    half = math.pi / case.gear.zc
+    a = 1.6   # stretch the angles of every point by 1.6 about the axis, then clip to the pitch ends
+
+    def stretch(xy):
+        r, th = math.hypot(*xy), math.atan2(xy[0], xy[1])
+        th = th * a
+        return (r * math.sin(th), r * math.cos(th))
+
+    pts = [stretch(p.p0) for p in ts.pieces] + [stretch(ts.pieces[-1].p1)]
+    pts[0] = tuple(rot(-half, (0.0, math.hypot(*pts[0]))))
+    pts[-1] = tuple(rot(half, (0.0, math.hypot(*pts[0]))))
+    chain = [Line(pts[i], pts[i + 1]) for i in range(len(pts) - 1)]
+    with pytest.raises(ValueError):
+        CSRing.from_tooth_space(chain, case)
+
+
+# ---------------------------------------------------------------- assembly interference
+def test_assembly_poses_match_precise_kinematics(case):
+    """Tooth k at φ2 = 0 vs the precise Motion at the same φ1 turned back by its φ2 (1e-12)."""
+    beta, p = assembly_poses(case, case.gear.zf)
+    kin = Kinematics.from_case(case, "precise")
+    for k in (0, 3, 17, 40, 79, 121, 159):
+        phi1 = math.atan2(p[k, 0], p[k, 1])
+        mo = kin(np.array([phi1]))
+        pS = rotate(mo.phi2, mo.p)[0]   # S2 → S: undo the WG rotation (polar angle γ + φ2 = φ1)
+        assert np.allclose(pS, p[k], atol=1e-11, rtol=0), k
+        d = (beta[k] - (mo.beta[0] + mo.phi2[0]) + math.pi) % (2 * math.pi) - math.pi
+        assert abs(d) < 1e-12, k
+    assert np.allclose(p[0], [0.0, case.a], atol=1e-12) and abs(beta[0]) < 1e-15
+
+
+def test_interference_clear_and_caught(case):
+    fs = fs_tooth(case)
+    ok = CSRing.from_tooth_space(fixture_tooth_space(case), case)
+    assert overlap(case, fs, ok).max_depth_mm < -0.005
+    # tooth 0 sits at (0, a), β = 0: a fixture closer than the FS flank by 10 µm overlaps by ~10 µm there
+    tight = CSRing.from_tooth_space(fixture_tooth_space(case, gap=-0.01), case)
+    with pytest.raises(InterferenceError, match="intersects the FS at assembly") as e:
+        prepare(case, fixture_tooth_space(case, gap=-0.01))
+    assert "mesh.interference_tol_um" in str(e.value)
+    ov = overlap(case, fs, tight)
+    assert ov.max_depth_mm >= 0.0099       # at least tooth 0's 10 µm (other teeth may go deeper)
+
+
+def test_distance_to_piece_exact():
+    arc = Arc((0.0, 0.0), 1.0, 0.0, math.pi / 2)
+    xy = np.array([[2.0, 0.0], [0.0, 0.5], [-1.0, 0.0], [math.sqrt(0.5) * 3, math.sqrt(0.5) * 3]])
+    assert np.allclose(distance_to_piece(arc, xy), [1.0, 0.5, math.sqrt(2.0), 2.0], atol=1e-15)
+
+
+# ---------------------------------------------------------------- sizes and keys
+def test_sizes_levels_and_overrides(case):
+    L = fs_tooth(case).root_fillet.length
+    s = {lv: sizes_for(case, L, lv) for lv in ("coarse", "default", "fine")}
+    assert s["coarse"].h_flank > s["default"].h_flank > s["fine"].h_flank
+    assert all(x.h_rim <= case.gear.t / 4 for x in s.values())
+    o = sizes_for(_with("mesh", h_flank=0.01, h_rim=1.0, sag_um=0.2), L)
+    assert o.h_flank == 0.01 and o.h_rim == case.gear.t / 4 and o.sag == pytest.approx(2e-4)
+
+
+@pytest.mark.parametrize("key,value", [("level", "ultra"), ("engagement_deg", 0.0), ("h_flank", -1.0),
+                                       ("cs_outer_radius", 0.0), ("max_aspect", 1.0), ("bogus", 1)])
+def test_mesh_keys_validated(key, value):
+    with pytest.raises(CaseError, match=f"mesh.{key}"):
+        _with("mesh", **{key: value})
