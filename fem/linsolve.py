@@ -5,7 +5,8 @@ between Uzawa updates nothing changes. So a factorisation of one tangent is kept
 preconditioner of GMRES on the current tangent; it is refreshed only when GMRES needs more than
 ``max_krylov`` iterations (or fails). SuperLU runs in symmetric mode (minimum degree on AᵀA+A, no
 off-diagonal pivoting), ~15× faster than its default partial pivoting for these matrices. With
-multiplier rows (saddle point), the multipliers are ordered last (see :meth:`factor`).
+multiplier rows (saddle point) the stiffness block is stabilised and the constraints are solved by
+a small bordered system (see :meth:`factor`).
 """
 from __future__ import annotations
 
@@ -13,47 +14,93 @@ import time
 
 import numpy as np
 from scipy import sparse
-from scipy.sparse import csgraph
 from scipy.sparse import linalg as spla
 
 
 class ReusedFactorSolver:
     """Solve A x = b for a sequence of nearby matrices A (sparse, square)."""
 
-    def __init__(self, n_mult: int = 0, rtol: float = 1e-9, max_krylov: int = 10, accept: float = 1e-6):
-        self.n_mult, self.rtol, self.max_krylov, self.accept = n_mult, rtol, max_krylov, accept
+    def __init__(self, n_border: int = 0, n_mult: int = 0, rtol: float = 1e-9, max_krylov: int = 10,
+                 accept: float = 1e-6):
+        self.n_border, self.n_mult = n_border, n_mult
+        self.rtol, self.max_krylov, self.accept = rtol, max_krylov, accept
         self.lu = None
         self.stats = {"factorizations": 0, "factor_time_s": 0.0, "krylov_iterations": 0,
                       "solves": 0, "solve_time_s": 0.0, "inexact_solves": 0}
 
     def factor(self, A: sparse.spmatrix) -> None:
-        """Factorise A. With multiplier rows, their pivots are placed last: a symmetric permutation
-        (reverse Cuthill–McKee of the stiffness block, then the multipliers) factorised in the
-        given order, so every multiplier pivot is a Schur complement −C K⁻¹ Cᵀ, never a zero."""
+        """Factorise A = [[A11, Bᵀ], [B, D]] through its sparse block A11 only.
+
+        The border (last ``n_border`` rows/columns) holds the few dense unknowns: rigid-ring
+        rotations (a ring DOF couples to every node of its boundary, which wrecks a minimum-degree
+        ordering: 60 s instead of 7 s measured on dca160) and the multipliers of the mean-motion
+        rows (zero diagonal). A11 may be singular (rigid modes held only by those rows), so three
+        stabilising springs k per (ux, uy, rot) row triple make A11_reg = A11 + Sᵀ k S positive
+        definite; it is factorised once (symmetric mode, minimum degree). With B' = [B; −S],
+        D' = diag(D, I/k) and Y = [y; z] (z = k S x the spring forces), the exact solution is
+
+            (D' − B' A11_reg⁻¹ B'ᵀ) Y = [r2; 0] − B' A11_reg⁻¹ r1,   x = A11_reg⁻¹ (r1 − B'ᵀ Y):
+
+        one triangular solve per right-hand side plus one per border column per factorisation.
+        """
         t0 = time.perf_counter()
-        A = A.tocsc()
-        if self.n_mult:
-            n = A.shape[0]
-            nk = n - self.n_mult
-            Kb = A[:nk, :nk].tocsr()
-            perm = csgraph.reverse_cuthill_mckee(Kb, symmetric_mode=True)
-            self.perm = np.concatenate([perm, np.arange(nk, n)])
-            Ap = A[self.perm][:, self.perm].tocsc()
-            self.lu = spla.splu(Ap, permc_spec="NATURAL", diag_pivot_thresh=0.0,
+        A = A.tocsr()
+        n = A.shape[0]
+        nk = n - self.n_border
+        self.nk = nk
+        A11 = A[:nk, :nk]
+        if self.n_border:
+            B = A[nk:, :nk]
+            D = np.asarray(A[nk:, nk:].todense())
+            springs = self._springs(B[self.n_border - self.n_mult:]) if self.n_mult else np.zeros(0, int)
+            k = float(np.abs(A11.diagonal()).max())
+            S = sparse.csr_matrix((np.ones(len(springs)), (np.arange(len(springs)), springs)),
+                                  shape=(len(springs), nk))
+            A11 = A11 + k * (S.T @ S)
+            self.lu = spla.splu(A11.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                                 options={"SymmetricMode": True})
+            Bp = sparse.vstack([B, -S]).tocsr()
+            Z = self.lu.solve(np.asarray(Bp.T.todense()))
+            Dp = np.zeros((Bp.shape[0], Bp.shape[0]))
+            nb = self.n_border
+            Dp[:nb, :nb] = D
+            Dp[nb:, nb:] = np.eye(len(springs)) / k
+            self.B, self.Z = Bp, Z
+            self.H = Dp - np.asarray(Bp @ Z)
         else:
-            self.perm = None
-            self.lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+            self.lu = spla.splu(A11.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                                 options={"SymmetricMode": True})
         self.stats["factorizations"] += 1
         self.stats["factor_time_s"] += time.perf_counter() - t0
 
+    def _springs(self, C: sparse.csr_matrix) -> np.ndarray:
+        """Stabilising DOFs: for every triple of rows (ux, uy, rot) of a curve, the x-DOF of largest
+        |rot coefficient| (largest |Y|), the y-DOF of largest |rot coefficient| (largest |X|) and the
+        x-DOF of smallest |rot coefficient|: together they restrain the curve's three rigid modes."""
+        m = C.shape[0]
+        if m % 3:
+            raise ValueError("constraint rows must come in (ux, uy, rot) triples per curve")
+        out = []
+        for i in range(0, m, 3):
+            ux, uy, rot = C[i], C[i + 1], C[i + 2]
+            rc = dict(zip(rot.indices.tolist(), np.abs(rot.data).tolist()))
+            xs = ux.indices[np.abs(ux.data) > 0]
+            ys = uy.indices[np.abs(uy.data) > 0]
+            rx = np.array([rc.get(j, 0.0) for j in xs])
+            ry = np.array([rc.get(j, 0.0) for j in ys])
+            out += [xs[np.argmax(rx)], ys[np.argmax(ry)], xs[np.argmin(rx)]]
+        return np.asarray(out)
+
     def _apply(self, b: np.ndarray) -> np.ndarray:
-        if self.perm is None:
+        if not self.n_border:
             return self.lu.solve(b)
-        x = np.empty_like(b)
-        x[self.perm] = self.lu.solve(b[self.perm])
-        return x
+        r1, r2 = b[: self.nk], b[self.nk:]
+        w = self.lu.solve(r1)
+        rhs = -(self.B @ w)
+        rhs[: self.n_border] += r2
+        Y = np.linalg.solve(self.H, rhs)
+        x = w - self.Z @ Y
+        return np.concatenate([x, Y[: self.n_border]])
 
     def solve(self, A: sparse.spmatrix, b: np.ndarray) -> np.ndarray:
         t0 = time.perf_counter()

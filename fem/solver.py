@@ -75,11 +75,18 @@ class Problem:
     settings: Settings = Settings()
     q: np.ndarray = None
     mu: np.ndarray = None
+    step_caps: dict = field(default_factory=dict)
+    q_springs: dict = field(default_factory=dict)  # weak springs on q columns (e.g. θ_cs), N·mm/rad
     stats: dict = field(default_factory=lambda: {"newton_iterations": 0,
                                                    "solve_time_s": 0.0, "contact_time_s": 0.0})
 
     def __post_init__(self):
         self.KT = (self.dofmap.T.T @ self.K @ self.dofmap.T).tocsr()
+        if self.q_springs:
+            d = np.zeros(self.dofmap.nq)
+            for idx, k in self.q_springs.items():
+                d[idx] = k
+            self.KT = (self.KT + sparse.diags(d)).tocsr()
         self.Kabs = abs(self.K).tocsr()
         self.Cq = self.dofmap.Cq()
         nc = self.Cq.shape[0]
@@ -92,7 +99,7 @@ class Problem:
         if self.mu is None:
             self.mu = np.zeros(nc)
         self.uD_t = 0.0
-        self.lin = ReusedFactorSolver(n_mult=nc)
+        self.lin = ReusedFactorSolver(n_border=len(self.dofmap.extra) + nc, n_mult=nc)
 
     # ------------------------------------------------------------------ state
     def u(self, q=None) -> np.ndarray:
@@ -126,6 +133,8 @@ class Problem:
         T = self.dofmap.T
         Ku = self.K @ u
         R = T.T @ (Ku - fc) - f_ext + self.cscale * (self.Cq.T @ mu)
+        for idx, k in self.q_springs.items():
+            R[idx] += k * q[idx]
         rc = self.cscale * (self.Cq @ q + self.uD_t * (self.dofmap.C @ self.dofmap.u_D))
         # reference force: the load, the internal and contact forces, and the round-off floor of
         # K·u (the norm of |K|·|u|, times 1e-12/rtol so that it binds only near machine precision)
@@ -165,6 +174,9 @@ class Problem:
             if not np.all(np.isfinite(dq)):
                 rec["reason"] = "singular tangent (non-finite update)"
                 return False
+            for idx, cap in self.step_caps.items():  # e.g. the CS ring rotation: |Δθ| ≤ cap per iteration
+                if abs(dq[idx]) > cap:
+                    dq = dq * (cap / abs(dq[idx]))
             alpha = self._line_search(dq, mu_new, f_ext, s.line_search)
             rec.setdefault("alphas", []).append(alpha)
             self.q = self.q + alpha * dq

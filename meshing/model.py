@@ -1,9 +1,9 @@
 """The gmsh model: exact curves, the three surfaces, physical groups, size fields, the mesh.
 
 Geometry uses gmsh's built-in kernel: every Line piece is a gmsh line, every Arc a gmsh
-circle arc (start, centre, end); only the cam contour is a polygon through densely sampled
-exact points, spaced so that its chord sagitta is at most the level's ``sag`` (viewing and
-the rigid-cam option; contact uses the analytic contour). Consecutive pieces share their end point, so each ring is one closed
+circle arc (start, centre, end); only the cam contour is made of splines through densely
+sampled exact points, spaced so that a chord between them deviates by at most the level's
+``sag`` (viewing and the rigid-cam option; contact uses the analytic contour). Consecutive pieces share their end point, so each ring is one closed
 curve loop.
 
 Sizes come only from fields (points, curvature and boundary extension are switched off):
@@ -25,6 +25,7 @@ from .chain import Labelled
 from .sizes import MeshSizes, curve_size
 
 PHYSICAL_SURFACES = ("fs", "cs", "cam")
+CAM_SPLINES = 8
 PHYSICAL_CURVES = ("fs_bore", "fs_flanks", "fs_root_fillets", "fs_tips", "fs_roots", "cs_flanks", "cs_fillets",
                    "cs_tips", "cs_bottoms", "cs_outer", "cam_contour")
 
@@ -50,7 +51,7 @@ def _options(gmsh) -> None:
     opt("Mesh.MeshSizeExtendFromBoundary", 0)
     opt("Mesh.MeshSizeFromPoints", 0)
     opt("Mesh.MeshSizeFromCurvature", 0)
-    opt("Mesh.Algorithm", 6)          # Frontal-Delaunay
+    opt("Mesh.Algorithm", 5)          # Delaunay: here faster than Frontal-Delaunay and better angles
     opt("Mesh.ElementOrder", 1)
     opt("Mesh.MshFileVersion", 4.1)
     opt("Mesh.Binary", 0)
@@ -139,7 +140,8 @@ def build_and_mesh(path: str, fs_ring: list[Labelled], r_bore: float, cs_ring: l
     """Build the three bodies in gmsh, mesh them (linear triangles) and write ``path`` (MSH 4.1).
 
     ``cam_points``: (n, 2) exact points of the cam contour (mm), in order, not repeating the
-    first; the cam boundary is the closed polygon through them (one gmsh line per side).
+    first (a multiple of CAM_SPLINES); the cam boundary is CAM_SPLINES interpolating splines
+    through them.
     ``engaged(lp) -> bool`` tells which tooth curves are refined.
     """
     import gmsh
@@ -155,9 +157,12 @@ def build_and_mesh(path: str, fs_ring: list[Labelled], r_bore: float, cs_ring: l
         bore = g.circle(r_bore)
         b.cs_curves = g.closed_chain([lp.piece for lp in cs_ring])
         outer = g.circle(r_outer)
-        # cam: a closed polygon through exact contour points (viewing / rigid option only)
+        # cam: CAM_SPLINES interpolating splines through the exact contour points (viewing / rigid
+        # option only); one gmsh line per point would cost ~8 ms each in the 1D meshing
         cam_v = [g.point(q) for q in cam_points]
-        cam = [geo.addLine(cam_v[i], cam_v[(i + 1) % len(cam_v)]) for i in range(len(cam_v))]
+        n_v = len(cam_v)
+        cut = [k * n_v // CAM_SPLINES for k in range(CAM_SPLINES)] + [n_v]
+        cam = [geo.addSpline([cam_v[i % n_v] for i in range(cut[k], cut[k + 1] + 1)]) for k in range(CAM_SPLINES)]
         s_fs = geo.addPlaneSurface([geo.addCurveLoop(b.fs_curves), geo.addCurveLoop(bore)])
         s_cs = geo.addPlaneSurface([geo.addCurveLoop(outer), geo.addCurveLoop(b.cs_curves)])
         s_cam = geo.addPlaneSurface([geo.addCurveLoop(cam)])
@@ -192,8 +197,9 @@ def build_and_mesh(path: str, fs_ring: list[Labelled], r_bore: float, cs_ring: l
                            + circle_sized(bore, "fs_bore", r_bore, sizes.h_rim), sizes, sizes.h_rim)
         f_cs = _body_field(gmsh, s_cs, sized(cs_ring, b.cs_curves, sizes.h_cs_max)
                            + circle_sized(outer, "cs_outer", r_outer, sizes.h_cs_max), sizes, sizes.h_cs_max)
-        cam_len = np.linalg.norm(np.roll(cam_points, -1, axis=0) - cam_points, axis=1)
-        f_cam = _body_field(gmsh, s_cam, [(t, float(L), min(float(L), sizes.h_cam)) for t, L in zip(cam, cam_len)],
+        seg = np.linalg.norm(np.roll(cam_points, -1, axis=0) - cam_points, axis=1)
+        h_c = min(float(seg.max()), sizes.h_cam)           # one element per point spacing
+        f_cam = _body_field(gmsh, s_cam, [(t, float(seg[cut[k]:cut[k + 1]].sum()), h_c) for k, t in enumerate(cam)],
                             sizes, sizes.h_cam)
         fld = gmsh.model.mesh.field
         top = fld.add("Min")

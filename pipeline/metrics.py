@@ -57,7 +57,8 @@ def backlash_metrics(d: dict) -> dict[str, Any]:
         "backlash_min_um": s.get("min_um"),
         "backlash_std_um": s.get("std_um"),
         "backlash_n_contact": s.get("n_contact"),
-        "backlash_n_interference": s.get("n_interference"),
+        "backlash_n_interference": s.get("n_interference_beyond_tol", s.get("n_interference")),
+        "backlash_max_interference_um": s.get("max_interference_um"),
     }
 
 

@@ -1,0 +1,41 @@
+"""``python -m fem CASEFILE --out results [--method precise|approximate ...]``: contact FEA of each
+design from ``<out>/<case>/<method>/mesh/model.msh`` into ``<out>/<case>/<method>/fea/``."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from casefile import CaseError, load_case
+
+from .run import run_design
+from .solver import StepFailed
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m fem", description=__doc__.splitlines()[0])
+    ap.add_argument("case", help="case TOML file")
+    ap.add_argument("--out", default="results", help="results root (default: results)")
+    ap.add_argument("--method", action="append", choices=("precise", "approximate"),
+                    help="design(s) (repeatable; default: the case's conjugate.methods)")
+    ap.add_argument("--no-pictures", action="store_true")
+    args = ap.parse_args(argv)
+    try:
+        case = load_case(args.case)
+        for method in args.method or list(case.conjugate.methods):
+            s = run_design(case, method, args.out, pictures=not args.no_pictures)
+            c = s["load"]["metrics"]["contact"]
+            print(f"fem {case.name}/{method}: {s['model']['mesh_stats']['dofs']} DOFs, "
+                  f"FS max von Mises {s['load']['metrics']['fs_max_von_mises']['von_mises_MPa']:.1f} MPa, "
+                  f"{c['loaded_pairs']} loaded pairs, torque balance {c['torque_balance_rel']:.2e}, "
+                  f"{s['timings_s']['total_s']:.1f} s")
+    except (CaseError, FileNotFoundError, ValueError) as exc:
+        print(f"fem: error: {exc}", file=sys.stderr)
+        return 2
+    except StepFailed as exc:
+        print(f"fem: error: {exc}", file=sys.stderr)
+        return 3
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

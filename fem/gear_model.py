@@ -1,0 +1,288 @@
+"""The gear pair of a case (``spec/fea_model.md``): bodies, constraints, contacts, steps, metrics.
+
+Frames and placement: global frame, gear centre at the origin (mm); at WG angle φ2 = 0 the cam's
+major axis, FS tooth 0's axis and CS tooth-space 0's axis lie on +Y; tooth k's axis is at polar
+angle 2πk/z measured from +Y towards +X (meshing/teeth.json). The tooth index of a point is
+round(atan2(x, y)·z/2π) mod z.
+
+Modelling rules (documented choices):
+
+- FS: the bore's mean rigid rotation is held at zero (spec). Its mean translation is held too:
+  the two-lobe cam is 180°-symmetric, so the exact reaction is zero; it is reported (≈ 0). Without
+  it the FS is singular until the cam holds it.
+- CS: the outer boundary is tied to a rigid ring, one rotation θ_cs (translations held), torque T
+  on θ_cs. ``cs_model = "rigid"`` ties every CS node to the ring. A weak spring (1e-9 of the
+  torsional stiffness scale) keeps θ_cs defined while no tooth touches; its moment is reported.
+- Assembly = axial insertion: the cam grows from the bore circle to its contour (λ = 0 → 1) with
+  FS–cam contact only; then, at λ = 1, FS–CS contact is switched on (one "insertion" increment).
+  The FS is meshed undeformed, so before the cam has deformed it FS teeth near the minor axis sit
+  inside CS teeth; the real FS is inserted axially after deformation. At insertion a slave node is
+  a contact candidate if its gap is ≥ −insert_tol (µm); a deeper node would mean the deformed FS
+  cannot be inserted: such nodes are excluded and counted in the summary (they should be 0).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from conjugate.kinematics import Ellipse
+
+from . import elasticity
+from .constraints import ConstraintBuilder, mean_motion_rows
+from .contact import ContactPair
+from .material import Material
+from .model import Model, load_msh
+from .recovery import nodal_stress, principal, von_mises
+from .rigid import CamContour
+from .solver import Problem, Settings, Step
+from .surface import Surface, p2_line_shape
+
+FS_SLAVE = ("fs_flanks", "fs_tips")
+CS_MASTER = ("cs_flanks", "cs_tips", "cs_fillets", "cs_bottoms")
+
+
+def tooth_index(xy: np.ndarray, z: int) -> np.ndarray:
+    """Index of the tooth whose axis is nearest to the points xy (2, ...) (angle from +Y to +X)."""
+    ang = np.arctan2(xy[0], xy[1])
+    return np.mod(np.rint(ang * z / (2 * math.pi)).astype(np.int64), z)
+
+
+@dataclass
+class GearFEA:
+    """Assembled model and solver of one design."""
+
+    case: object
+    model: Model
+    materials: dict
+    problem: Problem
+    cam: ContactPair
+    flanks: ContactPair
+    theta_col: int | None
+    timings: dict
+    excluded_at_insertion: int = 0
+
+    # ---------------------------------------------------------------- construction
+    @classmethod
+    def build(cls, case, mesh_path: str | Path) -> "GearFEA":
+        f = case.fea
+        t0 = time.perf_counter()
+        model = load_msh(mesh_path, ("fs", "cs"))
+        t1 = time.perf_counter()
+        mats = {"fs": Material(f.E_fs, f.nu_fs), "cs": Material(f.E_cs, f.nu_cs)}
+        K = elasticity.stiffness(model, mats, f.face_width)
+        t2 = time.perf_counter()
+        bore = Surface.from_model(model, "fs_bore")
+        cb = ConstraintBuilder(model.ndof)
+        mean_motion_rows(cb, bore, "fs_bore")
+        X = model.node_coords()
+        if f.cs_model == "rigid":
+            nodes = model.body_nodes("cs")
+        else:
+            nodes = model.facet_nodes("cs_outer")
+        cb.rigid_ring("theta_cs", model.node_dofs(nodes), X[:, nodes])
+        dm = cb.build()
+        E = f.E_fs
+        cam = ContactPair("fs_bore-cam", bore, CamContour.grown(case.r_m, case.a, case.gear.t / 2, 0.0),
+                          f.face_width, model.ndof, eps=f.penalty_factor * E / case.r_m)
+        fl = ContactPair("fs-cs flanks", Surface.from_model(model, FS_SLAVE),
+                         Surface.from_model(model, CS_MASTER), f.face_width, model.ndof,
+                         eps=f.penalty_factor * E / case.gear.m, search_radius=0.25 * case.gear.m,
+                         enabled=False)
+        settings = Settings(rtol=f.newton_rtol, max_penetration=f.max_penetration_um * 1e-3,
+                            max_newton=f.newton_max_iter, max_cutbacks=f.max_cutbacks)
+        th = dm.extra["theta_cs"]
+        k_scale = E * f.face_width * case.r_p**2  # N·mm/rad: order of the ring's torsional stiffness
+        pr = Problem(K, dm, [cam, fl], settings, step_caps={th: 2e-3},
+                     q_springs={th: 1e-9 * k_scale})
+        timings = {"load_mesh_s": t1 - t0, "stiffness_s": t2 - t1, "setup_s": time.perf_counter() - t2}
+        return cls(case, model, mats, pr, cam, fl, th, timings)
+
+    # ---------------------------------------------------------------- steps
+    def _cam_at(self, lam: float) -> None:
+        c = self.case
+        self.cam.master = CamContour.grown(c.r_m, c.a, c.gear.t / 2, lam)
+
+    def run_assembly(self) -> list[dict]:
+        f = self.case.fea
+        pr = self.problem
+        zero = np.zeros(pr.dofmap.nq)
+
+        def grow(t):
+            self._cam_at(t)
+            return zero
+
+        t0 = time.perf_counter()
+        recs = pr.run_step(Step("assembly", f.assembly_increments, apply=grow))
+        tol = f.insert_tol_um * 1e-3
+
+        def insert(t, u, pairs):
+            if self.flanks.enabled:
+                return
+            self.flanks.enabled = True
+            st = self.flanks.evaluate(u)
+            cand = st.gn >= -tol
+            self.excluded_at_insertion = int(np.sum(~cand & (st.gn < self.flanks.search_radius)))
+            self.flanks.candidate = cand
+
+        recs += pr.run_step(Step("insertion", 1, apply=lambda t: zero, on_start=insert))
+        self.timings["assembly_s"] = time.perf_counter() - t0
+        return recs
+
+    def run_load(self) -> list[dict]:
+        f = self.case.fea
+        pr = self.problem
+        T = f.torque * 1e3  # N·mm
+        fq = np.zeros(pr.dofmap.nq)
+        fq[self.theta_col] = T
+        t0 = time.perf_counter()
+        recs = pr.run_step(Step("load", f.load_increments, apply=lambda t: t * fq))
+        self.timings["load_s"] = time.perf_counter() - t0
+        return recs
+
+    # ---------------------------------------------------------------- metrics
+    def metrics(self, torque_nmm: float) -> tuple[dict, dict]:
+        """Every metric of fea_model.md for the current state; and the nodal fields for export."""
+        t0 = time.perf_counter()
+        case, model, pr = self.case, self.model, self.problem
+        zf, zc = case.gear.zf, case.gear.zc
+        u = pr.u()
+        S = nodal_stress(model, self.materials, u)
+        vm = von_mises(S)
+        s1, s2 = principal(S)
+        X = model.node_coords()
+        nodes_fs, nodes_cs = model.body_nodes("fs"), model.body_nodes("cs")
+        d = model.node_dofs(np.arange(X.shape[1]))
+        U = np.stack([u[d[0]], u[d[1]]])
+        out = {}
+
+        def vm_max(nodes):
+            i = nodes[np.argmax(vm[nodes])]
+            return {"von_mises_MPa": float(vm[i]), "x_mm": float(X[0, i]), "y_mm": float(X[1, i]),
+                    "angle_deg": float(np.degrees(np.arctan2(X[0, i], X[1, i]))),
+                    "r_mm": float(np.hypot(*X[:, i]))}
+
+        out["fs_max_von_mises"] = vm_max(nodes_fs)
+        out["fs_max_von_mises"]["tooth"] = int(tooth_index(X[:, [nodes_fs[np.argmax(vm[nodes_fs])]]], zf)[0])
+        out["cs_max_von_mises"] = vm_max(nodes_cs) if self.case.fea.cs_model == "elastic" else None
+        # root fillets per FS tooth
+        fn = model.facet_nodes("fs_root_fillets")
+        tk = tooth_index(X[:, fn], zf)
+        root_s1 = np.full(zf, -np.inf)
+        root_vm = np.zeros(zf)
+        np.maximum.at(root_s1, tk, s1[fn])
+        np.maximum.at(root_vm, tk, vm[fn])
+        out["root_fillet"] = {"max_principal_MPa": root_s1.tolist(), "von_mises_MPa": root_vm.tolist()}
+        # contacts
+        st_cam = self.cam.evaluate(u)
+        st_fl = self.flanks.evaluate(u)
+        w = self.flanks.w
+        Fq = w * st_fl.p                                  # (nf, nq) normal force (N)
+        ft = tooth_index(self.flanks.slave.X[:, 2], zf)   # FS tooth of each slave facet
+        force = np.bincount(ft, weights=Fq.sum(axis=1), minlength=zf)
+        peak = np.zeros(zf)
+        np.maximum.at(peak, np.repeat(ft, Fq.shape[1]), st_fl.p.ravel())
+        total = force.sum()
+        share = force / total if total > 0 else np.zeros(zf)
+        loaded = force > 0.01 * force.max() if total > 0 else np.zeros(zf, bool)
+        # moment of the contact forces acting on the CS (= −moment on the FS slave)
+        fx, fy = Fq * st_fl.normal[0], Fq * st_fl.normal[1]
+        m_cs = -float(np.sum(st_fl.x[0] * fy - st_fl.x[1] * fx))
+        out["contact"] = {
+            "pair_force_N": force.tolist(), "pair_peak_pressure_MPa": peak.tolist(),
+            "load_share": share.tolist(), "loaded_pairs": int(loaded.sum()),
+            "loaded_pair_teeth": np.flatnonzero(loaded).tolist(),
+            "total_normal_force_N": float(total),
+            "torque_on_cs_from_teeth_Nmm": m_cs,
+            "torque_applied_Nmm": float(torque_nmm),
+            "torque_balance_rel": (float(abs(m_cs - torque_nmm) / torque_nmm) if torque_nmm else None),
+            "max_penetration_um": 1e3 * max(self.cam.penetration(st_cam), self.flanks.penetration(st_fl)),
+            "cam_total_force_N": float(np.sum(self.cam.w * st_cam.p)),
+            "cam_peak_pressure_MPa": float(st_cam.p.max()),
+            "cam_resultant_N": self.cam.force_vector(st_cam).tolist(),
+            "cam_contact_arc_deg": float(self._cam_arc(st_cam)),
+            "excluded_at_insertion": self.excluded_at_insertion,
+        }
+        out["tip_clearance_minor_axis"] = self.tip_clearance(u)
+        th = float(pr.q[self.theta_col])
+        out["theta_cs_rad"] = th
+        out["torsional_stiffness_Nmm_per_rad"] = (torque_nmm / th) if (torque_nmm and th) else None
+        out["reactions"] = {k: v for k, v in pr.reaction_rows().items()}
+        out["reactions"]["theta_spring_Nmm"] = float(pr.q_springs[self.theta_col] * th)
+        out["max_displacement_mm"] = float(np.hypot(*U).max())
+        self.timings["metrics_s"] = time.perf_counter() - t0
+        pn = np.zeros(X.shape[1])
+        self._nodal_pressure(st_cam, self.cam, pn)
+        self._nodal_pressure(st_fl, self.flanks, pn)
+        fields = {"U": U, "S": S, "vm": vm, "s1": s1, "s2": s2, "pressure": pn,
+                  "flank_state": st_fl, "cam_state": st_cam}
+        return out, fields
+
+    def _cam_arc(self, st) -> float:
+        """Angular extent (deg) of the bore in contact with the cam (pressure > 1 % of its peak)."""
+        if st.p.max() <= 0:
+            return 0.0
+        on = st.p > 0.01 * st.p.max()
+        w = self.cam.w / self.case.fea.face_width
+        return float(np.degrees(np.sum(w[on]) / (self.case.r_m - self.case.gear.t / 2)))
+
+    def _nodal_pressure(self, st, pair: ContactPair, out: np.ndarray) -> None:
+        """Vertex pressures P_j, and the P1 midpoint value on slave facets, into a nodal array."""
+        b = self.model.basis
+        vert_of_xdof = {}
+        inv = np.empty(b.N, dtype=np.int64)
+        inv[b.nodal_dofs[0]] = np.arange(b.nodal_dofs.shape[1])
+        v = inv[pair.node_xdof]
+        out[v] = np.maximum(out[v], st.pn)
+        nv = self.model.mesh.nvertices
+        mid = 0.5 * (st.pn[pair.node_of[0]] + st.pn[pair.node_of[1]])
+        out[nv + pair.slave.facets] = np.maximum(out[nv + pair.slave.facets], mid)
+        del vert_of_xdof
+
+    def tip_clearance(self, u: np.ndarray, half_window_deg: float = 10.0) -> dict:
+        """Smallest FS–CS distance per FS tooth within ±half_window of the minor axis (±X), µm.
+
+        Both deformed surfaces (FS tips and flanks; every CS tooth-space curve) are sampled at 9
+        points per quadratic facet; the distance is the nearest-sample distance corrected by a
+        projection on the sampled master polyline (error ≪ 0.01 µm at these sizes)."""
+        zf = self.case.gear.zf
+        sl, ms = self.flanks.slave, self.flanks.master
+        s = np.linspace(0, 1, 9)
+        N = p2_line_shape(s)
+        xs = np.einsum("cif,is->cfs", sl.deformed_nodes(u), N)
+        xm = np.einsum("cif,is->cfs", ms.deformed_nodes(u), N)
+        ft = tooth_index(sl.X[:, 2], zf)
+        ang = np.degrees(np.arctan2(sl.X[0, 2], sl.X[1, 2]))
+        near = np.abs(np.abs(ang) - 90.0) <= half_window_deg
+        P = xs[:, near].reshape(2, -1)
+        tk = np.repeat(ft[near], s.size)
+        M = xm.reshape(2, -1)
+        tree = cKDTree(M.T)
+        dist, idx = tree.query(P.T)
+        # refine on the two polyline segments adjacent to the nearest sample
+        seg = xm.shape[2]
+        j = idx % seg
+        best = dist.copy()
+        for dj in (-1, 1):
+            jj = j + dj
+            ok = (jj >= 0) & (jj < seg)
+            a = M[:, idx]
+            bb = M[:, np.where(ok, idx + dj, idx)]
+            v = bb - a
+            L2 = np.maximum(np.sum(v * v, axis=0), 1e-300)
+            tt = np.clip(np.sum((P - a) * v, axis=0) / L2, 0, 1)
+            dd = np.hypot(*(P - a - tt * v))
+            best = np.where(ok, np.minimum(best, dd), best)
+        per = {}
+        for k in np.unique(tk):
+            per[int(k)] = float(1e3 * best[tk == k].min())
+        return {"window_deg": half_window_deg, "per_tooth_um": per,
+                "min_um": float(min(per.values())) if per else None}
+
+    def convergence_stats(self) -> dict:
+        pr = self.problem
+        return {**pr.stats, **{f"linear_{k}": v for k, v in pr.lin.stats.items()}}

@@ -1,0 +1,84 @@
+"""Run the FEA of one design and write ``results/<case>/<method>/fea/`` (I/O at the edge).
+
+Nothing that looks like a result is written unless both steps converge: on StepFailed the
+residual history goes to ``fea/failed.json`` (and any older summary is removed), then the error is
+re-raised.
+"""
+from __future__ import annotations
+
+import os
+import time
+import tracemalloc  # noqa: F401  (memory is measured with resource below)
+from pathlib import Path
+
+import numpy as np
+
+from casefile.output import write_json
+
+from . import export, plots
+from .gear_model import GearFEA
+from .solver import StepFailed
+
+
+def _peak_rss_mb() -> float:
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def _step_summary(m: dict, recs: list[dict]) -> dict:
+    return {"metrics": m, "increments": [{k: v for k, v in r.items()} for r in recs]}
+
+
+def run_design(case, method: str, out_root: str | Path, pictures: bool = True) -> dict:
+    """Assembly + load for one design; returns the summary dictionary (also written)."""
+    out_root = Path(out_root)
+    d = out_root / case.name / method
+    mesh = d / "mesh" / "model.msh"
+    if not mesh.is_file():
+        raise FileNotFoundError(f"{mesh}: no mesh (run the mesh stage: make mesh case={case.name})")
+    fea = d / "fea"
+    fea.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    g = GearFEA.build(case, mesh)
+    try:
+        recs_a = g.run_assembly()
+        m_a, f_a = g.metrics(0.0)
+        export.write_vtu(fea / "assembly.vtu", g.model, f_a)
+        stats_a = g.convergence_stats()
+        recs_l = g.run_load()
+    except StepFailed as exc:
+        if (fea / "summary.json").exists():
+            os.remove(fea / "summary.json")
+        write_json(fea / "failed.json", {"error": str(exc), "step": exc.step, "t": exc.t,
+                                         "history": exc.history})
+        raise
+    T = case.fea.torque * 1e3
+    m_l, f_l = g.metrics(T)
+    export.write_vtu(fea / "load.vtu", g.model, f_l)
+    total = time.perf_counter() - t0
+    stats = g.convergence_stats()
+    summary = {
+        "units": "mm, N, MPa, N·mm, rad, µm where named",
+        "model": {"cs_model": case.fea.cs_model, "face_width_mm": case.fea.face_width,
+                  "torque_Nmm": T, "mesh": str(mesh), "mesh_stats": g.model.stats(),
+                  "slave_surfaces": ["fs_bore (cam)", "fs_flanks + fs_tips (CS)"],
+                  "master_surfaces": ["cam contour (analytic)", "cs_flanks + cs_tips + cs_fillets + cs_bottoms"]},
+        "assembly": _step_summary(m_a, recs_a),
+        "load": _step_summary(m_l, recs_l),
+        "convergence": {"assembly": stats_a, "total": stats},
+        "timings_s": {**g.timings, "total_s": total},
+        "memory_peak_rss_MB": _peak_rss_mb(),
+    }
+    if pictures:
+        title = f"{case.name}/{method}"
+        plots.von_mises_major_axis(fea / "von_mises_assembly.png", g.model, f_a, title + " assembly")
+        plots.von_mises_major_axis(fea / "von_mises_load.png", g.model, f_l, title + " load")
+        plots.load_share(fea / "load_share.png", m_l["contact"], title, case.gear.zf)
+        plots.root_stress(fea / "root_stress.png", m_l["root_fillet"], title, case.gear.zf)
+        k = int(np.argmax(m_l["contact"]["pair_force_N"]))
+        plots.flank_pressure(fea / "flank_pressure.png", g, f_l, k, title)
+    export.write_summary(fea / "summary.json", case, method, summary)
+    if (fea / "failed.json").exists():
+        os.remove(fea / "failed.json")
+    return summary

@@ -1,0 +1,195 @@
+"""The gmsh meshes: areas, nodes on the exact curves, scikit-fem loading, tags, quality, determinism.
+
+The CS is the test fixture of ``tests/cs_fixture.py`` (not the conjugate profile), so these
+tests do not depend on the profile stage; ``test_real_profiles`` checks the real designs when
+``results/<case>/<method>/mesh/quality.json`` exist (written by ``make mesh``).
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from casefile import load_case
+from meshing import load
+from meshing.build import cam_points, engaged_predicate, mesh_design, prepare
+from meshing.model import PHYSICAL_CURVES, PHYSICAL_SURFACES, build_and_mesh
+from meshing.quality import boundary_nodes, node_distance_to_ring
+from meshing.sizes import sizes_for
+
+from cs_fixture import fixture_tooth_space
+
+ROOT = Path(__file__).resolve().parent.parent
+CASE = ROOT / "cases" / "dca160.toml"
+
+
+@pytest.fixture(scope="module")
+def case():
+    return load_case(CASE)
+
+
+@pytest.fixture(scope="module")
+def default_mesh(case, tmp_path_factory):
+    out = tmp_path_factory.mktemp("mesh_default")
+    summary = mesh_design(case, fixture_tooth_space(case), out, "fixture", "default", pictures=True)
+    mesh, info = load(out / "model.msh")
+    return out, summary, mesh, info
+
+
+def test_areas_match_exact_curves(default_mesh):
+    """Meshed (linear-triangle) area of each body vs the exact area from the curves: ≤ 1e-4 relative.
+
+    The exact areas (Green's theorem on the exact pieces; Steiner for the cam) are checked
+    against dense polygons in test_meshing_geometry.py."""
+    _, s, mesh, _ = default_mesh
+    for body in ("fs", "cs", "cam"):
+        b = s["bodies"][body]
+        assert abs(b["area_rel_error"]) <= 1e-4, (body, b["area_rel_error"])
+        # recomputed here from the loaded mesh, not taken from the summary
+        x = mesh.p[:, mesh.t[:, mesh.subdomains[body]]]
+        a = 0.5 * np.abs((x[0, 1] - x[0, 0]) * (x[1, 2] - x[1, 0]) - (x[0, 2] - x[0, 0]) * (x[1, 1] - x[1, 0]))
+        assert abs(a.sum() - b["area_mm2"]) < 1e-9 * b["area_mm2"]
+
+
+def test_boundary_nodes_on_exact_curves(case, default_mesh):
+    """Every node of the flank/fillet/tip/root groups within 1e-9 mm of the exact pieces."""
+    from meshing.cs_geometry import CSRing
+    from meshing.fs_geometry import fs_tooth
+
+    _, _, mesh, _ = default_mesh
+    fs = fs_tooth(case)
+    cs = CSRing.from_tooth_space(fixture_tooth_space(case), case)
+    fs_pitch = [p for p, _, _ in fs.pitch()]
+    for grp in ("fs_flanks", "fs_root_fillets", "fs_tips", "fs_roots"):
+        n = boundary_nodes(mesh, grp)
+        assert node_distance_to_ring(mesh.p[:, n].T, fs_pitch, case.gear.zf).max() <= 1e-9, grp
+    for grp in ("cs_flanks", "cs_fillets", "cs_tips", "cs_bottoms"):
+        n = boundary_nodes(mesh, grp)
+        assert node_distance_to_ring(mesh.p[:, n].T, cs.pieces, case.gear.zc).max() <= 1e-9, grp
+    r = np.hypot(*mesh.p[:, boundary_nodes(mesh, "fs_bore")])
+    assert np.abs(r - fs.r_bore).max() <= 1e-9
+
+
+def test_skfem_loading_all_tags(default_mesh):
+    """MeshTri1 with every physical group non-empty; subdomains partition the elements; the
+    tagged facets are boundary facets; P2 bases work on them."""
+    from skfem import Basis, ElementTriP2, ElementVector, FacetBasis, MeshTri1, Functional
+
+    _, _, mesh, info = default_mesh
+    assert isinstance(mesh, MeshTri1)
+    for name in PHYSICAL_SURFACES:
+        assert len(mesh.subdomains[name]) > 0, name
+    allsd = np.sort(np.concatenate([mesh.subdomains[n] for n in PHYSICAL_SURFACES]))
+    assert np.array_equal(allsd, np.arange(mesh.t.shape[1]))
+    bf = set(mesh.boundary_facets().tolist())
+    for name in PHYSICAL_CURVES:
+        f = mesh.boundaries[name]
+        assert len(f) > 0, name
+        assert set(f.tolist()) <= bf, name
+    # no facet in two groups
+    tot = sum(len(mesh.boundaries[n]) for n in PHYSICAL_CURVES)
+    assert len(np.unique(np.concatenate([mesh.boundaries[n] for n in PHYSICAL_CURVES]))) == tot
+    e = ElementVector(ElementTriP2())
+    Basis(mesh, e, elements=mesh.subdomains["fs"])
+    fb = FacetBasis(mesh, e, facets=mesh.boundaries["fs_bore"])
+    length = Functional(lambda w: 1.0 + 0.0 * w.x[0]).assemble(fb)
+    from meshing.fs_geometry import fs_tooth
+
+    r_b = fs_tooth(load_case(CASE)).r_bore
+    assert abs(length - 2 * math.pi * r_b) / (2 * math.pi * r_b) < 1e-5
+
+
+def test_quality_thresholds_and_rim(case, default_mesh):
+    _, s, _, _ = default_mesh
+    for body, b in s["bodies"].items():
+        assert b["min_angle_deg"] >= case.mesh.min_angle_deg, body
+        assert b["max_aspect"] <= case.mesh.max_aspect, body
+    assert s["rim_min_elements"] >= 4
+
+
+def test_refined_where_engaged(case, default_mesh):
+    """Flank facets are shorter inside the engagement sectors than outside."""
+    _, s, mesh, _ = default_mesh
+    f = mesh.facets[:, mesh.boundaries["fs_flanks"]]
+    mid = 0.5 * (mesh.p[:, f[0]] + mesh.p[:, f[1]])
+    L = np.linalg.norm(mesh.p[:, f[0]] - mesh.p[:, f[1]], axis=0)
+    ang = np.abs(np.degrees(np.arctan2(mid[0], mid[1])))
+    d = np.minimum(ang, 180 - ang)
+    inside, outside = L[d < case.mesh.engagement_deg - 2], L[d > case.mesh.engagement_deg + 2]
+    assert inside.max() <= s["sizes_mm"]["h_flank"] * 1.05
+    assert np.median(outside) > 1.3 * np.median(inside)
+
+
+def test_teeth_json(case, default_mesh):
+    out, _, mesh, info = default_mesh
+    teeth = json.loads((out / "teeth.json").read_text())
+    assert info["teeth"] == teeth
+    assert len(teeth["fs"]["teeth"]) == case.gear.zf and len(teeth["cs"]["spaces"]) == case.gear.zc
+    t5 = teeth["fs"]["teeth"][5]
+    assert t5["angle_deg"] == pytest.approx(360 * 5 / case.gear.zf)
+    assert set(t5["curves"]) == {"left_fillet", "left_concave", "left_line", "left_convex", "tip", "right_convex",
+                                 "right_line", "right_concave", "right_fillet", "root"}
+    # the right flank of tooth 5 lies at larger polar angle than its axis (sense: +Y towards +X)
+    import meshio
+
+    m = meshio.read(out / "model.msh")
+    tag = t5["curves"]["right_line"]["tag"]
+    ents = m.cell_data_dict["gmsh:geometrical"]["line"]
+    lines = m.cells_dict["line"][ents == tag]
+    ang = np.degrees(np.arctan2(m.points[lines, 0], m.points[lines, 1]))
+    assert np.all(ang > t5["angle_deg"]) and np.all(ang < t5["angle_deg"] + 180 / case.gear.zf)
+
+
+def test_pictures_written(default_mesh):
+    out = default_mesh[0]
+    for name in ("assembly.png", "closeup.png", "quality.json", "model.msh"):
+        assert (out / name).stat().st_size > 1000, name
+    assert not list(out.glob(".*tmp*"))
+
+
+def test_deterministic_coarse(case, tmp_path):
+    """Two runs of the same case give byte-identical .msh files."""
+    fs, cs, _ = prepare(case, fixture_tooth_space(case))
+    sizes = sizes_for(case, fs.root_fillet.length, "coarse")
+    digests = []
+    for k in range(2):
+        p = tmp_path / f"run{k}.msh"
+        build_and_mesh(str(p), fs.ring(), fs.r_bore, cs.ring(), cs.outer_radius, cam_points(case, sizes.sag), sizes,
+                       engaged_predicate(case))
+        digests.append(hashlib.sha256(p.read_bytes()).hexdigest())
+    assert digests[0] == digests[1]
+    # quality thresholds at the coarse level too (default: above; fine: test_meshing_fine.py)
+    _check_level(case, tmp_path / "run0.msh")
+
+
+def _check_level(case, path):
+    from meshing.quality import body_stats
+
+    mesh, _ = load(path)
+    for body in PHYSICAL_SURFACES:
+        b = body_stats(mesh, body)
+        assert b["min_angle_deg"] >= case.mesh.min_angle_deg, (body, b)
+        assert b["max_aspect"] <= case.mesh.max_aspect, (body, b)
+
+
+@pytest.mark.parametrize("method", ["precise", "approximate"])
+def test_real_profiles(case, method):
+    """The real designs' meshes written by `make mesh` (skipped when absent)."""
+    q = ROOT / "results" / case.name / method / "mesh" / "quality.json"
+    if not q.is_file():
+        pytest.skip(f"{q} not built (make mesh)")
+    s = json.loads(q.read_text())
+    for body, b in s["bodies"].items():
+        assert b["min_angle_deg"] >= s["thresholds"]["min_angle_deg"]
+        assert b["max_aspect"] <= s["thresholds"]["max_aspect"]
+        if s["level"] == "default":
+            assert abs(b["area_rel_error"]) <= 1e-4
+    for grp, d in s["boundary_on_exact_curves"].items():
+        assert d["max_node_distance_mm"] <= 1e-9, grp
+    mesh, _ = load(q.parent / "model.msh")
+    assert all(len(mesh.boundaries[n]) for n in PHYSICAL_CURVES)
+    assert all(len(mesh.subdomains[n]) for n in PHYSICAL_SURFACES)
