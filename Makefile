@@ -66,18 +66,27 @@ backlash: $(STAMP) $(BACKLASH_OUT)
 # meshes of both designs: results/$(case)/<method>/mesh/{model.msh,teeth.json,quality.json,*.png}
 MESH_SRC := $(CASE_SRC) $(wildcard meshing/*.py) conjugate/curves.py conjugate/dca.py conjugate/kinematics.py \
 	conjugate/toothspace.py conjugate/arcfit.py
-MESH_METHODS ?= precise approximate
+MESH_METHODS := precise approximate   # the CLI meshes the case's conjugate.methods
 MESH_PROFILES := $(foreach m,$(MESH_METHODS),$(RES)/$(m)/cs_profile.json)
 MESH_OUT := $(RES)/mesh.stamp
-$(MESH_PROFILES): $(PROFILE_OUT) ;
-$(MESH_OUT): $(MESH_PROFILES) $(CASEFILE) $(MESH_SRC) | $(STAMP)
-	$(PY) -m meshing $(CASEFILE) --out results $(foreach m,$(MESH_METHODS),--method $(m))
+# the profile stamp guarantees the cs_profile.json files; when they exist they are real prerequisites
+$(MESH_OUT): $(PROFILE_OUT) $(wildcard $(MESH_PROFILES)) $(CASEFILE) $(MESH_SRC) | $(STAMP)
+	$(PY) -m meshing $(CASEFILE) --out results
 	@touch $@
 .PHONY: mesh
 mesh: $(STAMP) $(MESH_OUT)
 # <<< MESH
 
 # >>> FEA (contact FEA: issue 5)
+# results/$(case)/<method>/fea/{summary.json,assembly.vtu,load.vtu,*.png} from the mesh stage's model.msh
+FEA_SRC := $(CASE_SRC) $(wildcard fem/*.py) conjugate/kinematics.py
+FEA_METHODS ?= $(if $(MESH_METHODS),$(MESH_METHODS),precise approximate)
+FEA_OUT := $(RES)/fea.stamp
+$(FEA_OUT): $(RES)/mesh.stamp $(CASEFILE) $(FEA_SRC) | $(STAMP)
+	$(PY) -m fem $(CASEFILE) --out results $(foreach m,$(FEA_METHODS),--method $(m))
+	@touch $@
+.PHONY: fea
+fea: $(STAMP) $(FEA_OUT)
 # <<< FEA
 
 # ---------------------------------------------------------------- comparison, the whole job

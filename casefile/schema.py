@@ -147,8 +147,9 @@ class FEA:
                               lambda v: 2 <= v <= 200, default=30)
     max_cutbacks: int = _f(int, "must be an integer in [0, 10] (increment halvings before a step fails)",
                            lambda v: 0 <= v <= 10, default=4)
-    penalty_factor: float = _f(float, "must lie in [0.1, 1e6] (contact penalty = factor·E/h, initial)",
-                               lambda v: 0.1 <= v <= 1e6, default=10.0)
+    penalty_factor: float = _f(float, "must lie in [0.01, 1e6] (initial contact penalty = factor·E/L; "
+                               "L = r_m on the bore, m on the flanks; raised ×10 when Uzawa stalls)",
+                               lambda v: 0.01 <= v <= 1e6, default=1.0)
     insert_tol_um: float = _f(float, "must be >= 0 (FS–CS interference accepted at axial insertion, µm)",
                               _nonneg, default=5.0)
 

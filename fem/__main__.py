@@ -23,10 +23,10 @@ def main(argv: list[str] | None = None) -> int:
         case = load_case(args.case)
         for method in args.method or list(case.conjugate.methods):
             s = run_design(case, method, args.out, pictures=not args.no_pictures)
-            c = s["load"]["metrics"]["contact"]
+            h = s["steps"]["load"]["metrics"]
             print(f"fem {case.name}/{method}: {s['model']['mesh_stats']['dofs']} DOFs, "
-                  f"FS max von Mises {s['load']['metrics']['fs_max_von_mises']['von_mises_MPa']:.1f} MPa, "
-                  f"{c['loaded_pairs']} loaded pairs, torque balance {c['torque_balance_rel']:.2e}, "
+                  f"FS max von Mises {h['fs_von_mises_max']['value']:.1f} MPa, "
+                  f"{h['loaded_pairs']} loaded pairs, torque balance {h['torque_balance_rel']:.2e}, "
                   f"{s['timings_s']['total_s']:.1f} s")
     except (CaseError, FileNotFoundError, ValueError) as exc:
         print(f"fem: error: {exc}", file=sys.stderr)

@@ -235,6 +235,16 @@ class ContactPair:
             Kc = Kc - st.Gt.T @ sparse.diags(wp * st.c) @ st.Gt
         return f, Kc.tocsr()
 
+    def insert(self, u: np.ndarray, tol: float) -> int:
+        """Switch the pair on with the insertion rule: a slave node is a candidate iff its weighted
+        gap at ``u`` is ≥ −tol (mm). Returns the number of nodes excluded (deeper than tol)."""
+        self.enabled = True
+        self.candidate = np.ones_like(self.candidate)
+        st = self.evaluate(u)
+        near = (self.W @ st.found.ravel().astype(float)) > 0
+        self.candidate = ~near | (st.gn >= -tol)
+        return int(np.sum(~self.candidate))
+
     def uzawa(self, st: ContactState) -> None:
         """Λ ← P at every slave node (multipliers of the next Newton solve)."""
         self.lam = st.pn.copy()

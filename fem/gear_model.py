@@ -11,8 +11,10 @@ Modelling rules (documented choices):
   the two-lobe cam is 180°-symmetric, so the exact reaction is zero; it is reported (≈ 0). Without
   it the FS is singular until the cam holds it.
 - CS: the outer boundary is tied to a rigid ring, one rotation θ_cs (translations held), torque T
-  on θ_cs. ``cs_model = "rigid"`` ties every CS node to the ring. A weak spring (1e-9 of the
-  torsional stiffness scale) keeps θ_cs defined while no tooth touches; its moment is reported.
+  on θ_cs. ``cs_model = "rigid"`` ties every CS node to the ring. During assembly θ_cs is held by
+  a stiff spring (the CS is the fixed body while the FS is put in); in the load step a weak spring
+  (1e-6 of E·b·r_p², the scale of the ring's torsional stiffness) keeps θ_cs defined while no tooth
+  touches; its moment is reported (relative size ~1e-5 of T).
 - Assembly = axial insertion: the cam grows from the bore circle to its contour (λ = 0 → 1) with
   FS–cam contact only; then, at λ = 1, FS–CS contact is switched on (one "insertion" increment).
   The FS is meshed undeformed, so before the cam has deformed it FS teeth near the minor axis sit
@@ -98,7 +100,7 @@ class GearFEA:
         th = dm.extra["theta_cs"]
         k_scale = E * f.face_width * case.r_p**2  # N·mm/rad: order of the ring's torsional stiffness
         pr = Problem(K, dm, [cam, fl], settings, step_caps={th: 2e-3},
-                     q_springs={th: 1e-9 * k_scale})
+                     q_springs={th: 1e3 * k_scale})
         timings = {"load_mesh_s": t1 - t0, "stiffness_s": t2 - t1, "setup_s": time.perf_counter() - t2}
         return cls(case, model, mats, pr, cam, fl, th, timings)
 
@@ -123,11 +125,7 @@ class GearFEA:
         def insert(t, u, pairs):
             if self.flanks.enabled:
                 return
-            self.flanks.enabled = True
-            st = self.flanks.evaluate(u)
-            cand = st.gn >= -tol
-            self.excluded_at_insertion = int(np.sum(~cand & (st.gn < self.flanks.search_radius)))
-            self.flanks.candidate = cand
+            self.excluded_at_insertion = self.flanks.insert(u, tol)
 
         recs += pr.run_step(Step("insertion", 1, apply=lambda t: zero, on_start=insert))
         self.timings["assembly_s"] = time.perf_counter() - t0
@@ -137,6 +135,8 @@ class GearFEA:
         f = self.case.fea
         pr = self.problem
         T = f.torque * 1e3  # N·mm
+        k_scale = f.E_fs * f.face_width * self.case.r_p**2
+        pr.set_q_spring(self.theta_col, 1e-6 * k_scale)
         fq = np.zeros(pr.dofmap.nq)
         fq[self.theta_col] = T
         t0 = time.perf_counter()
@@ -211,7 +211,11 @@ class GearFEA:
         th = float(pr.q[self.theta_col])
         out["theta_cs_rad"] = th
         out["torsional_stiffness_Nmm_per_rad"] = (torque_nmm / th) if (torque_nmm and th) else None
-        out["reactions"] = {k: v for k, v in pr.reaction_rows().items()}
+        rv = pr.constraint_reaction_vector()
+        rx, ry = rv[d[0]], rv[d[1]]
+        out["reactions"] = {"fs_bore_force_x_N": float(rx.sum()), "fs_bore_force_y_N": float(ry.sum()),
+                            "fs_bore_moment_Nmm": float(np.sum(X[0] * ry - X[1] * rx)),
+                            "rows": pr.reaction_rows()}
         out["reactions"]["theta_spring_Nmm"] = float(pr.q_springs[self.theta_col] * th)
         out["max_displacement_mm"] = float(np.hypot(*U).max())
         self.timings["metrics_s"] = time.perf_counter() - t0

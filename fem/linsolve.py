@@ -25,6 +25,7 @@ class ReusedFactorSolver:
         self.n_border, self.n_mult = n_border, n_mult
         self.rtol, self.max_krylov, self.accept = rtol, max_krylov, accept
         self.lu = None
+        self.refresh_next = False
         self.stats = {"factorizations": 0, "factor_time_s": 0.0, "krylov_iterations": 0,
                       "solves": 0, "solve_time_s": 0.0, "inexact_solves": 0}
 
@@ -66,7 +67,9 @@ class ReusedFactorSolver:
             Dp[:nb, :nb] = D
             Dp[nb:, nb:] = np.eye(len(springs)) / k
             self.B, self.Z = Bp, Z
-            self.H = Dp - np.asarray(Bp @ Z)
+            H = Dp - np.asarray(Bp @ Z)
+            g = 1.0 / np.sqrt(np.maximum(np.abs(np.diag(H)), 1e-300))  # equilibrate (mixed units)
+            self.Hg, self.Hs = g, H * g[:, None] * g[None, :]
         else:
             self.lu = spla.splu(A11.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                                 options={"SymmetricMode": True})
@@ -98,7 +101,7 @@ class ReusedFactorSolver:
         w = self.lu.solve(r1)
         rhs = -(self.B @ w)
         rhs[: self.n_border] += r2
-        Y = np.linalg.solve(self.H, rhs)
+        Y = self.Hg * np.linalg.solve(self.Hs, self.Hg * rhs)
         x = w - self.Z @ Y
         return np.concatenate([x, Y[: self.n_border]])
 
@@ -109,7 +112,12 @@ class ReusedFactorSolver:
         nb = np.linalg.norm(b)
         if nb == 0:
             return np.zeros_like(b)
+        if self.refresh_next:
+            self.lu = None
+        self.refresh_next = False
         for attempt in range(2):
+            if attempt == 1:
+                self.refresh_next = True  # the active set moved a lot: refactorise next time too
             if self.lu is None:
                 self.factor(A)
             x = self._apply(b)

@@ -20,9 +20,10 @@ def von_mises_major_axis(path: Path, model, fields: dict, title: str, scale: flo
     m = model.mesh
     nv = m.nvertices
     U = fields["U"][:, :nv]
-    x = m.p + scale * U
+    P = m.doflocs[:, :nv]
+    x = P + scale * U
     cen = x[:, m.t].mean(axis=1)
-    ymid = np.hypot(*m.p[:, m.t].mean(axis=1))
+    ymid = np.hypot(*P[:, m.t].mean(axis=1))
     sel = (np.abs(cen[0]) < half_width_mm) & (cen[1] > 0) & (ymid > 24.3)
     tri = mtri.Triangulation(x[0], x[1], m.t[:, sel].T)
     fig, ax = plt.subplots(figsize=(10, 4.5))

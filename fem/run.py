@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import os
 import time
-import tracemalloc  # noqa: F401  (memory is measured with resource below)
 from pathlib import Path
 
 import numpy as np
@@ -26,8 +25,30 @@ def _peak_rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+def headline(m: dict) -> dict:
+    """The headline numbers of one step under the names pipeline/metrics.py reads."""
+    c = m["contact"]
+    th = m["theta_cs_rad"]
+    k = m["torsional_stiffness_Nmm_per_rad"]
+    return {
+        "fs_von_mises_max": {"value": m["fs_max_von_mises"]["von_mises_MPa"], **m["fs_max_von_mises"]},
+        "cs_von_mises_max": ({"value": m["cs_max_von_mises"]["von_mises_MPa"]}
+                             if m["cs_max_von_mises"] else None),
+        "root_stress": {"max": float(np.max(m["root_fillet"]["max_principal_MPa"])),
+                        "max_von_mises": float(np.max(m["root_fillet"]["von_mises_MPa"]))},
+        "loaded_pairs": c["loaded_pairs"],
+        "peak_pressure_max": float(np.max(c["pair_peak_pressure_MPa"])),
+        "theta_cs_deg": float(np.degrees(th)),
+        "torsional_stiffness_nm_per_arcmin": (k * 1e-3 * np.pi / (180 * 60)) if k else None,
+        "tip_clearance_min_um": m["tip_clearance_minor_axis"]["min_um"],
+        "torque_balance_rel": c["torque_balance_rel"],
+        "max_penetration_um": c["max_penetration_um"],
+    }
+
+
 def _step_summary(m: dict, recs: list[dict]) -> dict:
-    return {"metrics": m, "increments": [{k: v for k, v in r.items()} for r in recs]}
+    return {"metrics": {**headline(m), "detail": m},
+            "increments": [{k: v for k, v in r.items()} for r in recs]}
 
 
 def run_design(case, method: str, out_root: str | Path, pictures: bool = True) -> dict:
@@ -64,8 +85,7 @@ def run_design(case, method: str, out_root: str | Path, pictures: bool = True) -
                   "torque_Nmm": T, "mesh": str(mesh), "mesh_stats": g.model.stats(),
                   "slave_surfaces": ["fs_bore (cam)", "fs_flanks + fs_tips (CS)"],
                   "master_surfaces": ["cam contour (analytic)", "cs_flanks + cs_tips + cs_fillets + cs_bottoms"]},
-        "assembly": _step_summary(m_a, recs_a),
-        "load": _step_summary(m_l, recs_l),
+        "steps": {"assembly": _step_summary(m_a, recs_a), "load": _step_summary(m_l, recs_l)},
         "convergence": {"assembly": stats_a, "total": stats},
         "timings_s": {**g.timings, "total_s": total},
         "memory_peak_rss_MB": _peak_rss_mb(),

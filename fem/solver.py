@@ -15,6 +15,7 @@ retried up to ``max_cutbacks`` times; then :class:`StepFailed` is raised with th
 from __future__ import annotations
 
 import copy
+import logging
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -26,6 +27,9 @@ from scipy.sparse import linalg as spla
 from .constraints import DofMap
 from .contact import ContactPair
 from .linsolve import ReusedFactorSolver
+
+
+log = logging.getLogger("fem.solver")
 
 
 class StepFailed(RuntimeError):
@@ -91,7 +95,7 @@ class Problem:
         self.Cq = self.dofmap.Cq()
         nc = self.Cq.shape[0]
         # scale the constraint rows to the stiffness so that the saddle system is well balanced
-        dmax = float(np.abs(self.KT.diagonal()).max())
+        dmax = float(np.abs(self.K.diagonal()).max())  # not KT: it may hold stiff q springs
         cmax = float(abs(self.Cq).max()) if nc else 1.0
         self.cscale = dmax / cmax if nc else 1.0
         if self.q is None:
@@ -99,7 +103,17 @@ class Problem:
         if self.mu is None:
             self.mu = np.zeros(nc)
         self.uD_t = 0.0
+        self._t0 = time.perf_counter()
         self.lin = ReusedFactorSolver(n_border=len(self.dofmap.extra) + nc, n_mult=nc)
+
+    def set_q_spring(self, idx: int, k: float) -> None:
+        """Set the spring on q column ``idx`` (e.g. hold θ_cs stiffly during assembly)."""
+        old = self.q_springs.get(idx, 0.0)
+        self.q_springs[idx] = k
+        d = np.zeros(self.dofmap.nq)
+        d[idx] = k - old
+        self.KT = (self.KT + sparse.diags(d)).tocsr()
+        self.lin.lu = None
 
     # ------------------------------------------------------------------ state
     def u(self, q=None) -> np.ndarray:
@@ -152,6 +166,9 @@ class Problem:
             R, rc, ref, st, Kc = self.residual(self.q, self.mu, f_ext, with_tangent=True)
             norm = np.sqrt(np.linalg.norm(R) ** 2 + np.linalg.norm(rc) ** 2)
             res_hist.append(norm / ref)
+            log.info("  newton %2d  |R|/ref %.3e  active %s  factorizations %d  t %.1f s", it, norm / ref,
+                     [int(np.sum(x.pn > 0)) for x in st], self.lin.stats["factorizations"],
+                     time.perf_counter() - self._t0)
             if not np.isfinite(norm):
                 rec["reason"] = "non-finite residual"
                 return False
@@ -248,9 +265,12 @@ class Problem:
         t, dt0 = 0.0, 1.0 / step.increments
         dt, cuts = dt0, 0
         records, failed = [], []
+        prev = None  # (t, q) of the previous converged state of this step: secant predictor
         while t < 1.0 - 1e-12:
             t1 = min(1.0, t + dt)
             snap = self.snapshot()
+            if prev is not None and t > prev[0]:
+                self.q = self.q + (t1 - t) / (t - prev[0]) * (self.q - prev[1])
             rec = {"step": step.name, "t": t1, "dt": t1 - t, "cutbacks": cuts}
             t0 = time.perf_counter()
             self.uD_t = step.u_D_scale(t1)
@@ -261,11 +281,13 @@ class Problem:
             rec["time_s"] = time.perf_counter() - t0
             if ok:
                 records.append(rec)
+                prev = (t, snap[0])
                 t = t1
                 dt = min(dt0, 2 * dt) if cuts else dt
                 continue
             failed.append(rec)
             self.restore(snap)
+            prev = None
             step.apply(t)
             cuts += 1
             if cuts > s.max_cutbacks:

@@ -178,10 +178,12 @@ def build_and_mesh(path: str, fs_ring: list[Labelled], r_bore: float, cs_ring: l
             if not tags:
                 raise ValueError(f"physical group {name!r} would be empty")
         b.surfaces = {"fs": s_fs, "cs": s_cs, "cam": s_cam}
-        for name in PHYSICAL_SURFACES:
-            b.group_tags[name] = gmsh.model.addPhysicalGroup(2, [b.surfaces[name]], name=name)
-        for name in PHYSICAL_CURVES:
-            b.group_tags[name] = gmsh.model.addPhysicalGroup(1, groups[name], name=name)
+        # physical tags unique across dimensions (1-3 surfaces, 4-14 curves): loaders may key by tag alone
+        for i, name in enumerate(PHYSICAL_SURFACES):
+            b.group_tags[name] = gmsh.model.addPhysicalGroup(2, [b.surfaces[name]], tag=1 + i, name=name)
+        for i, name in enumerate(PHYSICAL_CURVES):
+            b.group_tags[name] = gmsh.model.addPhysicalGroup(1, groups[name], tag=1 + len(PHYSICAL_SURFACES) + i,
+                                                             name=name)
         b.groups = groups
 
         def sized(ring, tags, cap):

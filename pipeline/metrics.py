@@ -62,6 +62,15 @@ def backlash_metrics(d: dict) -> dict[str, Any]:
     }
 
 
+def mesh_metrics(d: dict) -> dict[str, Any]:
+    b = d.get("bodies", {})
+    return {
+        "mesh_fs_elements": _get(b, "fs", "elements"),
+        "mesh_cs_elements": _get(b, "cs", "elements"),
+        "mesh_min_angle_deg": min((v.get("min_angle_deg", 90.0) for v in b.values()), default=None),
+    }
+
+
 def fea_metrics(d: dict) -> dict[str, Any]:
     """From fem's summary.json: the load step's headline numbers (and the assembly's max)."""
     out = {}
@@ -87,6 +96,7 @@ READERS = (
     ("conjugate.json", conjugate_metrics),
     ("cs_profile.json", profile_metrics),
     ("backlash.json", backlash_metrics),
+    ("mesh/quality.json", mesh_metrics),
     ("fea/summary.json", fea_metrics),
 )
 

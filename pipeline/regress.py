@@ -12,7 +12,7 @@ counts of converged solvers):
 - conjugate and profile geometry (angles, radii, fit deviations): 1e-6
   relative — closed-form and root-found quantities, round-off only;
 - backlash statistics: 1e-3 µm absolute — minima over exact curve distances;
-- counts (zones, loaded pairs, interfering positions): exact;
+- counts (zones, loaded pairs, interfering positions, mesh elements): exact;
 - FEA stresses, pressures, rotations, stiffness: 0.5 % relative — converged
   Newton/contact solutions (residual 1e-8, penetration 0.05 µm) of the same mesh;
 - anything else numeric: 1e-3 relative.
@@ -43,7 +43,7 @@ FEA_HINTS = ("mpa", "theta", "stiffness", "clearance", "torque")
 
 def tolerance(key: str) -> tuple[str, float]:
     """(kind, value) of the tolerance for a metric: kind 'exact', 'abs' or 'rel'."""
-    if key in EXACT:
+    if key in EXACT or (key.startswith("mesh_") and key.endswith("_elements")):
         return "exact", 0.0
     if key.startswith(GEOMETRY_PREFIX):
         return "rel", 1e-6

@@ -72,3 +72,22 @@ def test_shrink_fit_two_rings_deformable_master():
     F = pair.force_vector(st)
     assert np.hypot(*F) < 1e-5 * pex * 2 * np.pi * bb
     assert max(abs(v) for v in pr.reaction_rows().values()) < 1e-5 * pex * 2 * np.pi * bb
+
+
+def test_insertion_rule_excludes_nodes_that_start_inside():
+    """FS teeth are meshed undeformed and start inside CS teeth near the minor axis: at insertion
+    a slave node is a candidate only if its weighted gap is ≥ −tol. On the shrink-fit pair every
+    node starts δ = 0.05 mm inside (geometry), so tol = δ/2 excludes all, tol = 2δ none."""
+    d = 0.05
+    m = meshes.two_rings(10.0, 15.0, 15.0 + d, 25.0, 1.5, 0.5)
+    pair = ContactPair("fit", Surface.from_model(m, "inner_out"), Surface.from_model(m, "outer_in"), 1.0,
+                       m.ndof, eps=1.0, search_radius=0.1, enabled=False)
+    u0 = np.zeros(m.ndof)
+    st = pair.evaluate(u0)
+    assert np.all(st.pn == 0)                     # disabled: no pressure
+    assert pair.insert(u0, 0.5 * d) == pair.lam.size
+    assert np.all(pair.evaluate(u0).pn == 0)      # excluded nodes carry nothing
+    assert pair.insert(u0, 2 * d) == 0
+    st = pair.evaluate(u0)
+    assert np.allclose(st.gn, -d, rtol=1e-6)      # curved facets: the gap is the exact −δ
+    assert np.all(st.pn > 0)

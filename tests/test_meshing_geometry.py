@@ -239,3 +239,11 @@ def test_sizes_levels_and_overrides(case):
 def test_mesh_keys_validated(key, value):
     with pytest.raises(CaseError, match=f"mesh.{key}"):
         _with("mesh", **{key: value})
+
+
+def test_cli_reports_missing_profile(tmp_path, capsys):
+    from meshing.__main__ import main
+
+    assert main([str(CASE), "--out", str(tmp_path), "--method", "precise"]) == 2
+    err = capsys.readouterr().err
+    assert "no CS profile" in err and "make profile" in err

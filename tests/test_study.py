@@ -21,8 +21,8 @@ def study_file(tmp_path_factory):
 base = "dca160"
 stages = {json.dumps(STAGES)}
 [grid]
-"gear.w0_star" = [0.97, 1.0, 1.03]
-"dca.sp" = [0.60, 0.61]
+"mesh.engagement_deg" = [45.0, 60.0, 75.0]
+"backlash.contact_tol_um" = [0.1, 0.2]
 "backlash.step_deg" = [2.0]
 "mesh.level" = ["coarse"]
 ''')
@@ -43,7 +43,7 @@ def cluster():
 
 def test_study_runs_survives_worker_loss_and_reruns_from_cache(study_file, cluster, tmp_path):
     study = load_study(study_file)
-    assert len(study.variants) == 6 and study.varied == ("dca.sp", "gear.w0_star")
+    assert len(study.variants) == 6 and study.varied == ("backlash.contact_tol_um", "mesh.engagement_deg")
     res_root = tmp_path / "results"
     cache = res_root / "studies" / "cache"
     out = {}
@@ -61,7 +61,7 @@ def test_study_runs_survives_worker_loss_and_reruns_from_cache(study_file, clust
     table = (res_root / "studies" / "t6" / "table.csv").read_text().splitlines()
     assert len(table) == 1 + 12                       # one row per variant and design
     assert "cs_rho_convex_mm" in table[0] and "backlash_mean_um" in table[0]
-    assert (res_root / "studies" / "t6" / "gear_w0_star.png").is_file()
+    assert (res_root / "studies" / "t6" / "mesh_engagement_deg.png").is_file()
     # rerun: everything from cache, nothing recomputed
     stamps = {p: p.stat().st_mtime_ns for p in cache.glob("*/metrics.json")}
     assert len(stamps) == 6
