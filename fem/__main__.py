@@ -18,7 +18,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--method", action="append", choices=("precise", "approximate"),
                     help="design(s) (repeatable; default: the case's conjugate.methods)")
     ap.add_argument("--no-pictures", action="store_true")
+    ap.add_argument("-v", "--verbose", action="store_true", help="log every Newton iteration")
     args = ap.parse_args(argv)
+    if args.verbose:
+        import logging
+
+        logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stdout)
     try:
         case = load_case(args.case)
         for method in args.method or list(case.conjugate.methods):

@@ -137,6 +137,10 @@ class GearFEA:
         T = f.torque * 1e3  # N·mm
         k_scale = f.E_fs * f.face_width * self.case.r_p**2
         pr.set_q_spring(self.theta_col, 1e-6 * k_scale)
+        # stiff tooth contacts: let a full Newton step through when it lowers the residual, so that
+        # every pair it brings into contact is activated at once (the energy line search alone
+        # admits one new pair per iteration)
+        pr.full_step_if_residual_drops = True
         fq = np.zeros(pr.dofmap.nq)
         fq[self.theta_col] = T
         t0 = time.perf_counter()

@@ -116,8 +116,6 @@ class ReusedFactorSolver:
             self.lu = None
         self.refresh_next = False
         for attempt in range(2):
-            if attempt == 1:
-                self.refresh_next = True  # the active set moved a lot: refactorise next time too
             if self.lu is None:
                 self.factor(A)
             x = self._apply(b)

@@ -81,6 +81,7 @@ class Problem:
     mu: np.ndarray = None
     step_caps: dict = field(default_factory=dict)
     q_springs: dict = field(default_factory=dict)  # weak springs on q columns (e.g. θ_cs), N·mm/rad
+    full_step_if_residual_drops: bool = False
     stats: dict = field(default_factory=lambda: {"newton_iterations": 0,
                                                    "solve_time_s": 0.0, "contact_time_s": 0.0})
 
@@ -218,6 +219,11 @@ class Problem:
         s0, s1 = slope(0.0), slope(1.0)
         if s0 >= 0 or s1 <= 0:
             return 1.0
+        if self.full_step_if_residual_drops:
+            R0, rc0, _, _, _ = self.residual(self.q, self.mu, f_ext)
+            R1, rc1, _, _, _ = self.residual(self.q + dq, mu, f_ext)
+            if np.linalg.norm(R1) < np.linalg.norm(R0):
+                return 1.0  # overshoots the energy minimum along dq, but activates the new contacts
         a0, a1, side = 0.0, 1.0, 0
         for _ in range(maxit):
             a = (a0 * s1 - a1 * s0) / (s1 - s0)

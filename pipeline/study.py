@@ -38,6 +38,7 @@ import sys
 import time
 import tomllib
 import traceback
+import uuid
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -199,8 +200,10 @@ def run_study(study: Study, results_root: str | Path = ROOT / "results", schedul
     if own:
         client, cluster = _client(scheduler, n_workers)
     t0 = time.perf_counter()
+    run_id = uuid.uuid4().hex[:8]   # task keys unique per run: Dask must not hand back an old result
     try:
-        futs = {client.submit(run_variant, v.raw, v.key, str(cache), study.stages, key=f"variant-{v.key}",
+        futs = {client.submit(run_variant, v.raw, v.key, str(cache), study.stages,
+                              key=f"variant-{v.key}-{run_id}",
                               pure=False, retries=2): v for v in study.variants}
         results: dict[int, dict] = {}
         bar = tqdm(total=len(futs), desc=f"study {study.name}", unit="variant", disable=not progress,

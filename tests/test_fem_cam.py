@@ -95,3 +95,17 @@ def test_toothless_ring_assembled_on_cam():
     # two-fold symmetry of the load: forces in the +Y and −Y halves are equal
     up = np.sum((pair.w * st.p)[st.x[1] > 0])
     assert abs(up / (F - up) - 1) < 1e-3
+    # where the ring lies on the cam it takes the cam's curvature: at the major axis the outer-fibre
+    # hoop stress is the thin-ring bending stress E·(t/2)·(a/b² − 1/r_m) (90.44 MPa; t/r = 0.022,
+    # curved-beam and contact-pressure corrections < 1 %): measured 90.03 MPa
+    from fem.recovery import nodal_stress
+    S = nodal_stress(m, {"fs": Material(E, 0.3)}, pr.u())
+    X = m.node_coords()
+    out = m.facet_nodes("fs_out")
+    th = np.arctan2(X[0, out], X[1, out])
+    sel = np.abs(th) < np.radians(1.0)
+    c, s_ = np.cos(th[sel]), np.sin(th[sel])
+    s_th = S[0, out][sel] * c**2 + S[1, out][sel] * s_**2 - 2 * S[2, out][sel] * s_ * c
+    cam = pair.master
+    ring = E * (T / 2) * (cam.a / cam.b**2 - 1 / R_M)
+    assert abs(s_th.mean() / ring - 1) < 0.01
