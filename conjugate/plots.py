@@ -26,13 +26,11 @@ def meshing_figure(res: ConjugateResult, n_positions: int = 13):
     zr = [z for z in res.zones if z.flank == "right"]
     hi = max(z.x_deg[1] for z in zr) if zr else 60.0
     xs = np.radians(np.linspace(-hi, hi, n_positions))
-    mo = res.kinematics(xs)
     cmap = plt.get_cmap("viridis")
     for k in range(len(xs)):
         pts = to_s2(res.kinematics(xs[k:k + 1]), outline[:, None, :])[:, 0, :]
         ax.plot(pts[:, 0], pts[:, 1], color=cmap(k / max(1, len(xs) - 1)), lw=0.8,
                 label=f"x = {np.degrees(xs[k]):.1f}°" if k in (0, len(xs) // 2, len(xs) - 1) else None)
-    del mo
     p = res.points()
     for sgn, lab in ((1, "CS conjugate points (right)"), (-1, "CS conjugate points (left, mirror)")):
         ax.plot(sgn * p["x2"], p["y2"], ".", ms=2.5, color="C3" if sgn > 0 else "C1", label=lab)

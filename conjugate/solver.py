@@ -95,7 +95,7 @@ def solve_flank(case: Case, method: str, side: int = +1) -> tuple[list[Classifie
     cover = Cover(flank, kin, n_grid=cj.n_wg)
     xtol = math.radians(cj.zone_tol_deg) * 1e-2
     branches = [classify(mesh, cover, b, cj.cover_tol_mm, xtol) for b in trace(mesh, cj.n_flank, cj.n_wg)]
-    zones = zones_of(branches, "right" if side > 0 else "left", flank.length, flank.breaks)
+    zones = zones_of(branches, "right" if side > 0 else "left")
     return branches, zones
 
 

@@ -32,6 +32,7 @@ from scipy import optimize
 from .branches import X_LIMIT, Branch, solve_u, solve_x
 from .dca import SEGMENT_NAMES
 from .envelope import Cover, Meshing, to_s2
+from .kinematics import rotate_t
 
 LOCAL_WINDOW = np.radians(0.5)  # covering positions closer than this to x are "local"
 SEARCH_WINDOW = np.radians(5.0)  # while locating a crossing, x' is searched this close to the cover
@@ -166,7 +167,6 @@ def _locate_change(mesh, cover, u, x, i, valid, xcov, tol, xtol):
     bad = i if not valid[i] else i + 1
     xc = xcov[bad]
     far = abs(xc - x[bad]) > 2 * LOCAL_WINDOW
-    sign_valid = -1.0 if valid[i] else 1.0  # g < 0 on the valid side at λ = 0 if valid[i]
 
     win = (xc - SEARCH_WINDOW, xc + SEARCH_WINDOW)
 
@@ -184,21 +184,21 @@ def _locate_change(mesh, cover, u, x, i, valid, xcov, tol, xtol):
         far = False
         ga, gb = g(0.0), g(1.0)
     lam_tol = xtol / max(abs(w.dx), 1e-300) if abs(w.dx) > 0 else 1e-12
-    lam = optimize.brentq(g, 0.0, 1.0, xtol=min(1e-10, lam_tol), rtol=1e-15) if ga * gb < 0 else \
-        (0.0 if sign_valid > 0 else 1.0)
+    if ga * gb < 0:
+        lam = optimize.brentq(g, 0.0, 1.0, xtol=min(1e-10, lam_tol), rtol=1e-15)
+    else:  # no sign change to solve on (not met for dca160): keep the last valid root
+        lam = 0.0 if valid[i] else 1.0
     uc, xcr = w(lam)
     # what covers the point just beyond: an envelope branch (flank) or the tip path
     qq = to_s2(mesh.kin(np.array([xcr])), mesh.geometry(np.array([uc]))[0])
     _, xa = cover.depth(qq, exclude=np.array([xcr]), exclude_width=LOCAL_WINDOW)
     mo = mesh.kin(xa)
-    from .kinematics import rotate_t
-
     local = rotate_t(mo.beta, qq - mo.p)[0]
     kind = "tip_path" if abs(local[1] - mesh.flank.y_tip) < 1e-6 else "crossing"
     return uc, xcr, kind
 
 
-def zones_of(branches: list[ClassifiedBranch], flank: str, length: float, breaks: np.ndarray) -> list[Zone]:
+def zones_of(branches: list[ClassifiedBranch], flank: str) -> list[Zone]:
     """Union of the x-intervals covered by valid roots, with the kinds of their ends."""
     pieces = []  # (x_lo, x_hi, kind_lo, kind_hi, u_lo, u_hi, segments)
     for b in branches:

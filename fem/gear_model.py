@@ -32,8 +32,6 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
-from conjugate.kinematics import Ellipse
-
 from . import elasticity
 from .constraints import ConstraintBuilder, mean_motion_rows
 from .contact import ContactPair
@@ -193,17 +191,18 @@ class GearFEA:
         total = force.sum()
         share = force / total if total > 0 else np.zeros(zf)
         loaded = force > 0.01 * force.max() if total > 0 else np.zeros(zf, bool)
-        # moment of the contact forces acting on the CS (= −moment on the FS slave)
+        # torque carried by the teeth: moment about the origin of the tooth contact forces on the FS
+        # (= minus their moment on the CS, which balances the torque T applied to the CS ring)
         fx, fy = Fq * st_fl.normal[0], Fq * st_fl.normal[1]
-        m_cs = -float(np.sum(st_fl.x[0] * fy - st_fl.x[1] * fx))
+        m_teeth = float(np.sum(st_fl.x[0] * fy - st_fl.x[1] * fx))
         out["contact"] = {
             "pair_force_N": force.tolist(), "pair_peak_pressure_MPa": peak.tolist(),
             "load_share": share.tolist(), "loaded_pairs": int(loaded.sum()),
             "loaded_pair_teeth": np.flatnonzero(loaded).tolist(),
             "total_normal_force_N": float(total),
-            "torque_on_cs_from_teeth_Nmm": m_cs,
+            "torque_carried_by_teeth_Nmm": m_teeth,
             "torque_applied_Nmm": float(torque_nmm),
-            "torque_balance_rel": (float(abs(m_cs - torque_nmm) / torque_nmm) if torque_nmm else None),
+            "torque_balance_rel": (float(abs(m_teeth - torque_nmm) / torque_nmm) if torque_nmm else None),
             "max_penetration_um": 1e3 * max(self.cam.penetration(st_cam), self.flanks.penetration(st_fl)),
             "cam_total_force_N": float(np.sum(self.cam.w * st_cam.p)),
             "cam_peak_pressure_MPa": float(st_cam.p.max()),
@@ -241,7 +240,6 @@ class GearFEA:
     def _nodal_pressure(self, st, pair: ContactPair, out: np.ndarray) -> None:
         """Vertex pressures P_j, and the P1 midpoint value on slave facets, into a nodal array."""
         b = self.model.basis
-        vert_of_xdof = {}
         inv = np.empty(b.N, dtype=np.int64)
         inv[b.nodal_dofs[0]] = np.arange(b.nodal_dofs.shape[1])
         v = inv[pair.node_xdof]
@@ -249,7 +247,6 @@ class GearFEA:
         nv = self.model.mesh.nvertices
         mid = 0.5 * (st.pn[pair.node_of[0]] + st.pn[pair.node_of[1]])
         out[nv + pair.slave.facets] = np.maximum(out[nv + pair.slave.facets], mid)
-        del vert_of_xdof
 
     def tip_clearance(self, u: np.ndarray, half_window_deg: float = 10.0) -> dict:
         """Smallest FS–CS distance per FS tooth within ±half_window of the minor axis (±X), µm.

@@ -5,7 +5,6 @@ Each builder writes a gmsh 4.1 ``.msh`` (linear triangles, physical groups) and 
 """
 from __future__ import annotations
 
-import math
 import tempfile
 from pathlib import Path
 

@@ -14,7 +14,6 @@ retried up to ``max_cutbacks`` times; then :class:`StepFailed` is raised with th
 """
 from __future__ import annotations
 
-import copy
 import logging
 import time
 from dataclasses import dataclass, field
@@ -22,7 +21,6 @@ from typing import Callable
 
 import numpy as np
 from scipy import sparse
-from scipy.sparse import linalg as spla
 
 from .constraints import DofMap
 from .contact import ContactPair

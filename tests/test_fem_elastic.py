@@ -81,3 +81,28 @@ def test_material_rejects_bad_values():
         Material(-1.0, 0.3)
     with pytest.raises(ValueError):
         Material(1.0, 0.5)
+
+
+def test_rigid_ring_torque_annulus_torsion():
+    """Annulus a = 10, b = 20 mm, bore clamped, outer circle tied to a rigid ring θ loaded by a
+    torque T (the CS boundary condition). Closed form (pure shear, u_θ = A r + B/r):
+    θ = T/(4π μ t)·(1/a² − 1/b²), within 1e-4 (measured −1.6e-6)."""
+    a, b, t, T = 10.0, 20.0, 2.0, 5.0e4
+    m = meshes.ring(a, b, 1.5, h_in=0.5)
+    mat = Material(E, NU)
+    K = elasticity.stiffness(m, {"ring": mat}, t)
+    X = m.node_coords()
+    cb = ConstraintBuilder(m.ndof)
+    cb.prescribe(m.node_dofs(m.facet_nodes("ring_in")).ravel(), 0.0)
+    out = m.facet_nodes("ring_out")
+    cb.rigid_ring("theta", m.node_dofs(out), X[:, out])
+    dm = cb.build()
+    fq = np.zeros(dm.nq)
+    fq[dm.extra["theta"]] = T
+    pr = Problem(K, dm, [])
+    pr.run_step(Step("torque", 1, apply=lambda s: s * fq))
+    th = pr.q[dm.extra["theta"]]
+    mu = mat.plane_stress_lame()[1]
+    th_ex = T / (4 * np.pi * mu * t) * (1 / a**2 - 1 / b**2)
+    assert abs(th / th_ex - 1) < 1e-4
+    print(f"torsion: theta/theta_exact - 1 = {th / th_ex - 1:.2e}")

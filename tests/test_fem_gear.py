@@ -1,12 +1,15 @@
-"""The gear model of dca160 (slow: a few minutes per design on the coarse mesh).
+"""The gear model of dca160.
 
-Uses the mesh stage's ``results/dca160/precise/mesh/model.msh`` (skipped, with the reason, when the
-mesh stage has not run). Checks, against invariants that do not depend on the solver:
+The full assembly + load run takes ~14 min at the coarse mesh level (498 388 DOFs, measured) and
+longer at the default level, so it runs only with ``FEM_GEAR_TEST=1`` (and needs the mesh stage's
+``results/dca160/precise/mesh/model.msh``); the same checks are in every ``summary.json``. Checks, against invariants that do not depend on the solver:
 equilibrium (the moment of the tooth contact forces on the CS equals the applied torque within
 0.1 %), penetration ≤ max_penetration_um, the held mean motions of the bore carry no force but
 the torque, the weak θ spring carries nothing, and the cam contact pattern is 180°-symmetric.
 """
 from pathlib import Path
+
+import os
 
 import numpy as np
 import pytest
@@ -29,6 +32,8 @@ def test_tooth_index_convention():
 
 
 @pytest.mark.slow
+@pytest.mark.skipif(os.environ.get("FEM_GEAR_TEST") != "1",
+                    reason="~14 min or more (see module docstring); set FEM_GEAR_TEST=1")
 @pytest.mark.skipif(not MESH.is_file(), reason=f"no mesh at {MESH} (run make mesh case=dca160)")
 def test_gear_equilibrium_and_penetration():
     case = load_case(ROOT / "cases" / "dca160.toml")
