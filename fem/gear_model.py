@@ -207,6 +207,8 @@ class GearFEA:
             "cam_total_force_N": float(np.sum(self.cam.w * st_cam.p)),
             "cam_peak_pressure_MPa": float(st_cam.p.max()),
             "cam_resultant_N": self.cam.force_vector(st_cam).tolist(),
+            # the fixed rigid cam reacts a moment on the FS (ideal frictionless value: T·(zc−zf)/zc)
+            "cam_torque_on_fs_Nmm": self.cam.torque(st_cam),
             "cam_contact_arc_deg": float(self._cam_arc(st_cam)),
             "excluded_at_insertion": self.excluded_at_insertion,
         }

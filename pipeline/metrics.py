@@ -89,6 +89,7 @@ def fea_metrics(d: dict) -> dict[str, Any]:
             out["torsional_stiffness_nm_per_arcmin"] = _get(m, "torsional_stiffness_nm_per_arcmin")
             out["tip_clearance_min_um"] = _get(m, "tip_clearance_min_um")
             out["torque_balance_rel"] = _get(m, "torque_balance_rel")
+            out["max_penetration_um"] = _get(m, "max_penetration_um")
     return out
 
 

@@ -3,9 +3,9 @@
 The full assembly + load run takes ~14 min at the coarse mesh level (498 388 DOFs, measured) and
 longer at the default level, so it runs only with ``FEM_GEAR_TEST=1`` (and needs the mesh stage's
 ``results/dca160/precise/mesh/model.msh``); the same checks are in every ``summary.json``. Checks, against invariants that do not depend on the solver:
-equilibrium (the moment of the tooth contact forces on the CS equals the applied torque within
-0.1 %), penetration ≤ max_penetration_um, the held mean motions of the bore carry no force but
-the torque, the weak θ spring carries nothing, and the cam contact pattern is 180°-symmetric.
+equilibrium (the moment of the tooth contact forces equals the applied torque within 0.1 %; the
+FS's moments — teeth, cam, held bore rotation — sum to zero), penetration ≤ max_penetration_um,
+the held mean translation of the bore carries no force, the weak θ spring carries nothing.
 """
 from pathlib import Path
 
@@ -49,6 +49,8 @@ def test_gear_equilibrium_and_penetration():
     r = m["reactions"]
     F = c["cam_total_force_N"]
     assert np.hypot(r["fs_bore_force_x_N"], r["fs_bore_force_y_N"]) < 1e-3 * F
-    assert abs(abs(r["fs_bore_moment_Nmm"]) - T) < 1e-3 * T   # the bore's held rotation carries T
+    # FS equilibrium: tooth moment + cam moment + the bore's held-rotation reaction = 0
+    M = c["torque_carried_by_teeth_Nmm"] + c["cam_torque_on_fs_Nmm"] + r["fs_bore_moment_Nmm"]
+    assert abs(M) < 1e-3 * T
     assert abs(r["theta_spring_Nmm"]) < 1e-4 * T
     assert m["theta_cs_rad"] > 0
