@@ -1,7 +1,7 @@
 # Strain wave gear tooth-profile design and validation pipeline.
 #   make case=dca160        the main job (default case dca160)
 #   make test               the test suite
-#   make bench              timings of every stage
+#   make bench              timings of the fast stages (make bench-all: with the FEA)
 # Every target bootstraps .venv (pinned versions from requirements.lock) on first use.
 
 case ?= dca160
@@ -19,7 +19,7 @@ CASE_SRC := $(wildcard casefile/*.py)
 CONJ_SRC := $(CASE_SRC) $(addprefix conjugate/,__main__.py curves.py dca.py kinematics.py envelope.py \
 	branches.py zones.py solver.py output.py plots.py)
 
-.PHONY: all run conjugate test bench clean venv study-run regress-update
+.PHONY: all run conjugate test bench bench-all clean venv study-run regress-update
 .DEFAULT_GOAL := all
 
 ifdef study
@@ -82,8 +82,11 @@ mesh: $(STAMP) $(MESH_OUT)
 FEA_SRC := $(CASE_SRC) $(wildcard fem/*.py) conjugate/kinematics.py
 FEA_METHODS ?= $(if $(MESH_METHODS),$(MESH_METHODS),precise approximate)
 FEA_OUT := $(RES)/fea.stamp
+# the designs are independent: one process per design, in parallel (one core each)
 $(FEA_OUT): $(RES)/mesh.stamp $(CASEFILE) $(FEA_SRC) | $(STAMP)
-	$(PY) -m fem $(CASEFILE) --out results $(foreach m,$(FEA_METHODS),--method $(m))
+	@pids=""; for m in $(FEA_METHODS); do \
+	  $(PY) -m fem $(CASEFILE) --out results --method $$m & pids="$$pids $$!"; done; \
+	  st=0; for p in $$pids; do wait $$p || st=1; done; exit $$st
 	@touch $@
 .PHONY: fea
 fea: $(STAMP) $(FEA_OUT)
@@ -108,6 +111,9 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m pipeline.bench --case $(CASEFILE)
+
+bench-all: $(STAMP) $(MESH_OUT)
+	$(PY) -m pipeline.bench --case $(CASEFILE) --all
 
 regress-update: $(STAMP)
 	$(PY) -m pipeline.regress --update

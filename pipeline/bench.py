@@ -67,6 +67,9 @@ STAGES = [
 ]
 
 
+SLOW = ("fea", "pipeline")
+
+
 def _load(spec: str):
     mod, _, fn = spec.partition(":")
     try:
@@ -79,11 +82,16 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m pipeline.bench")
     ap.add_argument("--case", default="cases/dca160.toml")
     ap.add_argument("--only", action="append", help="stage(s) to run")
+    ap.add_argument("--all", action="store_true",
+                    help="include the FEA and the end-to-end run (~25 and ~30 min on 2 cores)")
     ap.add_argument("--out", default="results/bench.json")
     args = ap.parse_args(argv)
     report = {"case": args.case, "code_version": code_version(), "libraries": library_versions()}
     for name, spec in STAGES:
         if args.only and name not in args.only:
+            continue
+        if not args.only and not args.all and name in SLOW:
+            print(f"== {name}: skipped (slow; `make bench-all` or --all runs it)")
             continue
         fn = _load(spec)
         if fn is None:

@@ -63,15 +63,33 @@ def coarse_case_raw() -> dict:
     return raw
 
 
-def run_coarse(workdir: str | Path) -> dict:
-    """Run the coarse regression case in ``workdir``; returns {design: metrics}."""
+def run_coarse(workdir: str | Path, with_fea: bool = True) -> dict:
+    """Run the coarse regression case in ``workdir``; returns {design: metrics}.
+
+    The FEA of the two designs runs in two processes at once (one core each); without
+    ``with_fea`` the run stops after the mesh stage (the quick regression of ``make test``).
+    """
+    import os
+    import subprocess
+    import sys
+
     import tomli_w
 
     workdir = Path(workdir)
     raw = coarse_case_raw()
     case_file = workdir / "dca160_coarse.toml"
     case_file.write_text(tomli_w.dumps(raw))
-    run_stages(case_file, workdir / "results", STAGES)
+    run_stages(case_file, workdir / "results", STAGES[:-1])
+    if with_fea:
+        env = {**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1"}
+        procs = [subprocess.Popen([sys.executable, "-m", "fem", str(case_file), "--out", str(workdir / "results"),
+                                   "--method", m, "--no-pictures"], env=env, cwd=ROOT,
+                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                 for m in ("precise", "approximate")]
+        for p in procs:
+            out, _ = p.communicate()
+            if p.returncode:
+                raise RuntimeError(f"FEA of the regression case failed ({p.returncode}):\n{out[-3000:]}")
     return {m: design_metrics(workdir / "results", raw["name"], m) for m in ("precise", "approximate")}
 
 

@@ -1,8 +1,15 @@
-"""Regression: a coarse-mesh dca160 run reproduces the golden metrics within the stated policy."""
+"""Regression: a coarse-mesh dca160 run reproduces the golden metrics within the stated policy.
+
+``make test`` reruns the coarse case up to the mesh stage and compares every metric of those
+stages; the FEA stress summaries of the same golden file are compared when ``FEM_GEAR_TEST=1``
+(the coarse gear FEA takes ~15 min on two cores: too slow for every CI run, see README).
+"""
 import json
+import os
 
 import pytest
 
+from pipeline.metrics import FEA_KEYS
 from pipeline.regress import GOLDEN, differences, run_coarse, tolerance
 
 
@@ -20,10 +27,22 @@ def test_tolerance_policy_flags_real_changes():
     assert tolerance("loaded_pairs") == ("exact", 0.0)
 
 
-@pytest.mark.slow
-def test_coarse_dca160_matches_golden(tmp_path):
+def _golden():
     assert GOLDEN.is_file(), "run `make regress-update` to create the golden file"
-    golden = json.loads(GOLDEN.read_text())["designs"]
-    new = run_coarse(tmp_path)
+    return json.loads(GOLDEN.read_text())["designs"]
+
+
+def test_coarse_dca160_geometry_stages_match_golden(tmp_path):
+    golden = {d: {k: v for k, v in m.items() if k not in FEA_KEYS} for d, m in _golden().items()}
+    new = run_coarse(tmp_path, with_fea=False)
     diff = differences(golden, new)
+    assert not diff, "\n".join(diff)
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(os.environ.get("FEM_GEAR_TEST") != "1", reason="coarse gear FEA ~15 min; FEM_GEAR_TEST=1")
+def test_coarse_dca160_stress_summary_matches_golden(tmp_path):
+    golden = _golden()
+    assert any(k in golden["precise"] for k in FEA_KEYS)
+    diff = differences(golden, run_coarse(tmp_path, with_fea=True))
     assert not diff, "\n".join(diff)
