@@ -5,28 +5,20 @@ cs_conjugate.csv, meshing.png, branches.png (all atomically).
 """
 from __future__ import annotations
 
-import argparse
-import sys
 import time
 from pathlib import Path
 
-from casefile import CaseError, load_case
+from casefile.cli import case_or_exit, stage_parser
 
 from .output import write_conjugate
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m conjugate", description=__doc__.splitlines()[0])
-    ap.add_argument("case", help="case file (TOML)")
-    ap.add_argument("--out", default="results", help="results root (default: results)")
+    ap = stage_parser("python -m conjugate", __doc__.splitlines()[0])
     ap.add_argument("--method", action="append", choices=("precise", "approximate"),
                     help="method(s) to run (default: the case's conjugate.methods)")
     args = ap.parse_args(argv)
-    try:
-        case = load_case(args.case)
-    except CaseError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    case = case_or_exit(args.case)
     from .solver import solve
 
     for method in args.method or case.conjugate.methods:

@@ -6,11 +6,9 @@ difference, the paper's reported value or difference) and ``comparison.png``.
 """
 from __future__ import annotations
 
-import argparse
-import sys
 from pathlib import Path
 
-from casefile import CaseError, load_case
+from casefile.cli import case_or_exit, stage_parser
 from casefile.output import provenance, save_figure, write_json, write_text
 
 from .metrics import design_metrics
@@ -125,15 +123,8 @@ def figure(cmp: dict):
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m pipeline.compare")
-    ap.add_argument("case")
-    ap.add_argument("--out", default="results")
-    args = ap.parse_args(argv)
-    try:
-        case = load_case(args.case)
-    except CaseError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    args = stage_parser("python -m pipeline.compare").parse_args(argv)
+    case = case_or_exit(args.case)
     cmp = compare(args.out, case)
     base = Path(args.out) / case.name
     save_figure(figure(cmp), base / "comparison.png")

@@ -1,12 +1,10 @@
 """The one-screen summary printed at the end of ``make case=…``."""
 from __future__ import annotations
 
-import argparse
 import json
-import sys
 from pathlib import Path
 
-from casefile import CaseError, load_case
+from casefile.cli import case_or_exit, stage_parser
 
 
 def _f(v) -> str:
@@ -36,15 +34,8 @@ def render(results: Path, case) -> str:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m pipeline.summary")
-    ap.add_argument("case")
-    ap.add_argument("--out", default="results")
-    args = ap.parse_args(argv)
-    try:
-        case = load_case(args.case)
-    except CaseError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    args = stage_parser("python -m pipeline.summary").parse_args(argv)
+    case = case_or_exit(args.case)
     print(render(Path(args.out), case))
     return 0
 
