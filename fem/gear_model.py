@@ -98,7 +98,8 @@ class GearFEA:
         th = dm.extra["theta_cs"]
         k_scale = E * f.face_width * case.r_p**2  # N·mm/rad: order of the ring's torsional stiffness
         pr = Problem(K, dm, [cam, fl], settings, step_caps={th: 2e-3},
-                     q_springs={th: 1e3 * k_scale})
+                     q_springs={th: 1e3 * k_scale},
+                     label=f"{case.name}/{Path(mesh_path).parent.parent.name}")
         timings = {"load_mesh_s": t1 - t0, "stiffness_s": t2 - t1, "setup_s": time.perf_counter() - t2}
         return cls(case, model, mats, pr, cam, fl, th, timings)
 

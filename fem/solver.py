@@ -15,6 +15,7 @@ retried up to ``max_cutbacks`` times; then :class:`StepFailed` is raised with th
 from __future__ import annotations
 
 import logging
+import sys
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -28,6 +29,16 @@ from .linsolve import ReusedFactorSolver
 
 
 log = logging.getLogger("fem.solver")
+
+
+def _progress(label: str, rec: dict, ok: bool) -> None:
+    """One line per increment on stderr, so that a long run shows where it is."""
+    its = rec.get("iterations", "?")
+    pens = rec.get("penetration_mm") or []
+    pen_s = f", penetration {1e3 * pens[-1]:.3g} µm" if pens else ""
+    print(f"[fea{' ' + label if label else ''}] {rec['step']} t = {rec['t']:.3f}: "
+          f"{'converged' if ok else 'NOT converged, cutting back'} in {its} Newton iterations"
+          f"{pen_s} ({rec.get('time_s', 0.0):.1f} s)", file=sys.stderr, flush=True)
 
 
 class StepFailed(RuntimeError):
@@ -80,6 +91,7 @@ class Problem:
     step_caps: dict = field(default_factory=dict)
     q_springs: dict = field(default_factory=dict)  # weak springs on q columns (e.g. θ_cs), N·mm/rad
     full_step_if_residual_drops: bool = False
+    label: str = ""  # shown in the per-increment progress lines
     stats: dict = field(default_factory=lambda: {"newton_iterations": 0,
                                                    "solve_time_s": 0.0, "contact_time_s": 0.0})
 
@@ -283,6 +295,7 @@ class Problem:
                 step.on_start(t1, self.u(), self.pairs)
             ok = self.increment(f_ext, rec)
             rec["time_s"] = time.perf_counter() - t0
+            _progress(self.label, rec, ok)
             if ok:
                 records.append(rec)
                 prev = (t, snap[0])
