@@ -12,9 +12,12 @@ counts of converged solvers):
 - conjugate and profile geometry (angles, radii, fit deviations): 1e-6
   relative — closed-form and root-found quantities, round-off only;
 - backlash statistics: 1e-3 µm absolute — minima over exact curve distances;
-- counts (zones, loaded pairs, interfering positions, mesh elements): exact;
+- counts (zones, loaded pairs, interfering positions): exact;
+- mesh statistics: 0.2 % relative — gmsh is deterministic for identical input, but a 1e-8 change of
+  the fitted CS radii (another BLAS thread count or CPU) moves ~0.1 % of the elements;
 - FEA stresses, pressures, rotations, stiffness: 0.5 % relative — converged
   Newton/contact solutions (residual 1e-8, penetration 0.05 µm) of the same mesh;
+- residuals (torque balance, penetration): within their bound (1e-3, 0.05 µm) absolute;
 - anything else numeric: 1e-3 relative.
 """
 from __future__ import annotations
@@ -36,6 +39,8 @@ ROOT = Path(__file__).resolve().parent.parent
 GOLDEN = ROOT / "tests" / "regression" / "dca160_coarse.json"
 STAGES = ("conjugate", "profile", "backlash", "mesh", "fea")
 
+# residual-like quantities are checked against their bound, not their value
+RESIDUALS = {"torque_balance_rel": 1e-3, "max_penetration_um": 0.05}
 EXACT = {"n_zones", "loaded_pairs", "backlash_n_interference", "backlash_n_contact"}
 GEOMETRY_PREFIX = ("zone", "cs_rho", "fit_dev", "ellipse")
 FEA_HINTS = ("mpa", "theta", "stiffness", "clearance", "torque")
@@ -43,8 +48,12 @@ FEA_HINTS = ("mpa", "theta", "stiffness", "clearance", "torque")
 
 def tolerance(key: str) -> tuple[str, float]:
     """(kind, value) of the tolerance for a metric: kind 'exact', 'abs' or 'rel'."""
-    if key in EXACT or (key.startswith("mesh_") and key.endswith("_elements")):
+    if key in EXACT:
         return "exact", 0.0
+    if key.startswith("mesh_"):
+        return "rel", 2e-3
+    if key in RESIDUALS:
+        return "abs", RESIDUALS[key]
     if key.startswith(GEOMETRY_PREFIX):
         return "rel", 1e-6
     if key.startswith("backlash_"):

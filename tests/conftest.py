@@ -4,9 +4,13 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-import pytest
-
+# one BLAS thread, before numpy loads: results are then bit-reproducible (the fit's SLSQP and the
+# sparse solvers sum in a thread-dependent order otherwise); the Makefile sets the same
+for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_v, "1")
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+import pytest  # noqa: E402
 ROOT = Path(__file__).resolve().parent.parent
 
 
