@@ -9,13 +9,12 @@ kinematics (the true motion); the other three quarter-cycles are reported as a s
 """
 from __future__ import annotations
 
-import argparse
 import time
 from pathlib import Path
 
 import numpy as np
 
-from casefile import load_case
+from casefile.cli import case_or_exit, stage_parser
 from casefile.output import provenance, save_figure, write_csv, write_json
 
 from .backlash import backlash_map, engaged_mask, fs_tooth_pieces, statistics
@@ -79,11 +78,8 @@ def plots(case, maps: dict, zones, root: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m conjugate.backlash_stage", description=__doc__.splitlines()[0])
-    ap.add_argument("case")
-    ap.add_argument("--out", default="results")
-    args = ap.parse_args(argv)
-    case = load_case(args.case)
+    args = stage_parser("python -m conjugate.backlash_stage", __doc__.splitlines()[0]).parse_args(argv)
+    case = case_or_exit(args.case)
     root = Path(args.out) / case.name
     zones = precise_zones(case)
     maps = {}

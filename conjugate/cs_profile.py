@@ -14,7 +14,6 @@ CS convex arc. The fit assigns every point to the piece it projects on.
 """
 from __future__ import annotations
 
-import argparse
 import csv
 import math
 import time
@@ -22,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from casefile import load_case
+from casefile.cli import case_or_exit, stage_parser
 from casefile.output import provenance, save_figure, write_csv, write_json
 
 from .arcfit import FitResult, fit_flank
@@ -176,11 +175,8 @@ def compare_plot(case, data: dict, path: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m conjugate.cs_profile", description=__doc__.splitlines()[0])
-    ap.add_argument("case")
-    ap.add_argument("--out", default="results")
-    args = ap.parse_args(argv)
-    case = load_case(args.case)
+    args = stage_parser("python -m conjugate.cs_profile", __doc__.splitlines()[0]).parse_args(argv)
+    case = case_or_exit(args.case)
     from .dxf import write_dxf
 
     root = Path(args.out) / case.name

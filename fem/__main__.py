@@ -2,19 +2,17 @@
 design from ``<out>/<case>/<method>/mesh/model.msh`` into ``<out>/<case>/<method>/fea/``."""
 from __future__ import annotations
 
-import argparse
 import sys
 
 from casefile import CaseError, load_case
+from casefile.cli import stage_parser
 
 from .run import run_design
 from .solver import StepFailed
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m fem", description=__doc__.splitlines()[0])
-    ap.add_argument("case", help="case TOML file")
-    ap.add_argument("--out", default="results", help="results root (default: results)")
+    ap = stage_parser("python -m fem", __doc__.splitlines()[0])
     ap.add_argument("--method", action="append", choices=("precise", "approximate"),
                     help="design(s) (repeatable; default: the case's conjugate.methods)")
     ap.add_argument("--no-pictures", action="store_true")

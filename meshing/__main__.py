@@ -5,12 +5,12 @@ Meshes each design (default: the case's ``conjugate.methods``) from its fitted C
 """
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from pathlib import Path
 
 from casefile import CaseError, load_case
+from casefile.cli import stage_parser
 
 from .build import MeshQualityError, mesh_design
 from .interference import InterferenceError
@@ -18,9 +18,7 @@ from .source import load_tooth_space
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m meshing", description=__doc__.splitlines()[0])
-    ap.add_argument("case", help="case TOML file")
-    ap.add_argument("--out", default="results", help="results root (default: results)")
+    ap = stage_parser("python -m meshing", __doc__.splitlines()[0])
     ap.add_argument("--method", action="append", choices=("precise", "approximate"),
                     help="design(s) to mesh (repeatable; default: the case's conjugate.methods)")
     ap.add_argument("--level", choices=("coarse", "default", "fine"), help="override mesh.level")
