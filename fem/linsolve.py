@@ -4,7 +4,8 @@ The bulk is linear: between Newton iterations only the contact block of the tang
 between Uzawa updates nothing changes. So a factorisation of one tangent is kept and used as the
 preconditioner of GMRES on the current tangent; it is refreshed only when GMRES needs more than
 ``max_krylov`` iterations (or fails). SuperLU runs in symmetric mode (minimum degree on AᵀA+A, no
-off-diagonal pivoting), ~15× faster than its default partial pivoting for these matrices. With
+off-diagonal pivoting), ~15× faster than its default partial pivoting for these matrices; MKL
+PARDISO's Cholesky is ~4× faster again (:mod:`fem.factor`). With
 multiplier rows (saddle point) the stiffness block is stabilised and the constraints are solved by
 a small bordered system (see :meth:`factor`).
 """
@@ -16,15 +17,19 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse import linalg as spla
 
+from .factor import factorize
+
 
 class ReusedFactorSolver:
     """Solve A x = b for a sequence of nearby matrices A (sparse, square)."""
 
     def __init__(self, n_border: int = 0, n_mult: int = 0, rtol: float = 1e-9, max_krylov: int = 10,
-                 accept: float = 1e-6):
+                 accept: float = 1e-6,
+                 backend: str | None = None):
         self.n_border, self.n_mult = n_border, n_mult
         self.rtol, self.max_krylov, self.accept = rtol, max_krylov, accept
         self.lu = None
+        self.backend = backend
         self.refresh_next = False
         self.stats = {"factorizations": 0, "factor_time_s": 0.0, "krylov_iterations": 0,
                       "solves": 0, "solve_time_s": 0.0, "inexact_solves": 0}
@@ -58,8 +63,8 @@ class ReusedFactorSolver:
             S = sparse.csr_matrix((np.ones(len(springs)), (np.arange(len(springs)), springs)),
                                   shape=(len(springs), nk))
             A11 = A11 + k * (S.T @ S)
-            self.lu = spla.splu(A11.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                                options={"SymmetricMode": True})
+            self._free()
+            self.lu = factorize(A11, self.backend)
             Bp = sparse.vstack([B, -S]).tocsr()
             Z = self.lu.solve(np.asarray(Bp.T.todense()))
             Dp = np.zeros((Bp.shape[0], Bp.shape[0]))
@@ -71,10 +76,15 @@ class ReusedFactorSolver:
             g = 1.0 / np.sqrt(np.maximum(np.abs(np.diag(H)), 1e-300))  # equilibrate (mixed units)
             self.Hg, self.Hs = g, H * g[:, None] * g[None, :]
         else:
-            self.lu = spla.splu(A11.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                                options={"SymmetricMode": True})
+            self._free()
+            self.lu = factorize(A11, self.backend)
         self.stats["factorizations"] += 1
         self.stats["factor_time_s"] += time.perf_counter() - t0
+
+    def _free(self) -> None:
+        if self.lu is not None:
+            self.lu.free()
+            self.lu = None
 
     def _springs(self, C: sparse.csr_matrix) -> np.ndarray:
         """Stabilising DOFs: for every triple of rows (ux, uy, rot) of a curve, the x-DOF of largest
@@ -113,7 +123,7 @@ class ReusedFactorSolver:
         if nb == 0:
             return np.zeros_like(b)
         if self.refresh_next:
-            self.lu = None
+            self._free()
         self.refresh_next = False
         for attempt in range(2):
             if self.lu is None:
@@ -131,7 +141,7 @@ class ReusedFactorSolver:
                 x = self._gmres_step(A, r, x, nb)
                 if x is None:
                     break
-            self.lu = None  # refresh the factorisation on the current matrix
+            self._free()  # refresh the factorisation on the current matrix
         self.stats["solve_time_s"] += time.perf_counter() - t0
         raise RuntimeError("linear solve did not converge with a fresh factorisation")
 

@@ -124,7 +124,7 @@ class Problem:
         d = np.zeros(self.dofmap.nq)
         d[idx] = k - old
         self.KT = (self.KT + sparse.diags(d)).tocsr()
-        self.lin.lu = None
+        self.lin._free()
 
     # ------------------------------------------------------------------ state
     def u(self, q=None) -> np.ndarray:
