@@ -137,10 +137,13 @@ class FEA:
                        lambda v: v in ("elastic", "rigid"), default="elastic")
     max_penetration_um: float = _f(float, "must lie in (0, 1] µm (max contact penetration at convergence)",
                                    lambda v: 0 < v <= 1, default=0.05)
+    # one increment each by default: frictionless linear elasticity is path-independent (measured on
+    # coarse dca160: 1 vs 4 cam-growth increments agree to 1e-9, 1 vs 2 torque increments to 5e-4,
+    # the penetration tolerance), and a failed increment is cut back automatically
     assembly_increments: int = _f(int, "must be an integer in [1, 200] (cam-growth increments)",
-                                  lambda v: 1 <= v <= 200, default=4)
+                                  lambda v: 1 <= v <= 200, default=1)
     load_increments: int = _f(int, "must be an integer in [1, 200] (torque increments)",
-                              lambda v: 1 <= v <= 200, default=2)
+                              lambda v: 1 <= v <= 200, default=1)
     newton_rtol: float = _f(float, "must lie in (0, 1e-3] (Newton force-residual tolerance, relative)",
                             lambda v: 0 < v <= 1e-3, default=1e-8)
     newton_max_iter: int = _f(int, "must be an integer in [2, 200] (Newton iterations per increment)",

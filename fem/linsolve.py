@@ -126,13 +126,16 @@ class ReusedFactorSolver:
             self._free()
         self.refresh_next = False
         for attempt in range(2):
-            if self.lu is None:
+            fresh = self.lu is None
+            if fresh:
                 self.factor(A)
             x = self._apply(b)
             for k in range(3):  # at most: direct, two GMRES cycles; then a refresh
                 r = b - A @ x
                 rn = np.linalg.norm(r)
-                if rn <= self.rtol * nb or (attempt == 1 and rn <= self.accept * nb):
+                # a factorisation of this very matrix cannot be improved by another one: accept
+                # its (refined) solution down to the round-off floor ``accept``
+                if rn <= self.rtol * nb or ((attempt == 1 or fresh) and rn <= self.accept * nb):
                     self.stats["inexact_solves"] += int(rn > self.rtol * nb)
                     self.stats["solve_time_s"] += time.perf_counter() - t0
                     return x
@@ -141,6 +144,8 @@ class ReusedFactorSolver:
                 x = self._gmres_step(A, r, x, nb)
                 if x is None:
                     break
+            if fresh:
+                break
             self._free()  # refresh the factorisation on the current matrix
         self.stats["solve_time_s"] += time.perf_counter() - t0
         raise RuntimeError("linear solve did not converge with a fresh factorisation")

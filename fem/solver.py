@@ -62,6 +62,7 @@ class Settings:
     max_uzawa: int = 25
     max_cutbacks: int = 4
     line_search: int = 6
+    uzawa_rtol: float = 1e-5  # Newton tolerance of the intermediate Uzawa passes
 
 
 @dataclass
@@ -116,6 +117,8 @@ class Problem:
         self.uD_t = 0.0
         self._t0 = time.perf_counter()
         self.lin = ReusedFactorSolver(n_border=len(self.dofmap.extra) + nc, n_mult=nc)
+        self._A0 = None           # the saddle matrix without contact (rebuilt when a q spring changes)
+        self._factored_active = None  # active contact nodes of the tangent last factorised
 
     def set_q_spring(self, idx: int, k: float) -> None:
         """Set the spring on q column ``idx`` (e.g. hold θ_cs stiffly during assembly)."""
@@ -124,6 +127,7 @@ class Problem:
         d = np.zeros(self.dofmap.nq)
         d[idx] = k - old
         self.KT = (self.KT + sparse.diags(d)).tocsr()
+        self._A0 = None
         self.lin._free()
 
     # ------------------------------------------------------------------ state
@@ -167,10 +171,32 @@ class Problem:
         ref = max(np.linalg.norm(Ku), np.linalg.norm(f_ext), np.linalg.norm(fc), floor, 1e-30)
         return R, rc, ref, st, Kc
 
-    # ------------------------------------------------------------------ one increment
-    def newton(self, f_ext: np.ndarray, rec: dict) -> bool:
-        s = self.settings
+    def saddle(self, Kc: sparse.spmatrix | None) -> sparse.csr_matrix:
+        """The Newton matrix [[Tᵀ(K + Kc)T, Cqᵀ], [Cq, 0]] (scaled constraint rows): the constant part
+        is built once, the contact block added in the q space."""
+        if self._A0 is None:
+            nc = self.Cq.shape[0]
+            self._A0 = (sparse.bmat([[self.KT, self.cscale * self.Cq.T], [self.cscale * self.Cq, None]],
+                                    format="csr") if nc else self.KT.tocsr())
+        if Kc is None or Kc.nnz == 0:
+            return self._A0
         T = self.dofmap.T
+        KcT = (T.T @ Kc @ T).tocsr()
+        KcT.resize(self._A0.shape)
+        return (self._A0 + KcT).tocsr()
+
+    def _refresh_if_active_set_moved(self, act: np.ndarray) -> None:
+        """Refactorise directly when the contact active set moved by more nodes than the Krylov
+        correction can absorb: A_old⁻¹A − I then has rank ≈ 2 × (nodes switched), and GMRES(m)
+        needs about that many iterations; trying it first would only waste m solves."""
+        prev = self._factored_active
+        if prev is None or prev.shape != act.shape or int(np.sum(prev != act)) > self.lin.max_krylov // 2:
+            self.lin.refresh_next = True
+
+    # ------------------------------------------------------------------ one increment
+    def newton(self, f_ext: np.ndarray, rec: dict, rtol: float | None = None) -> bool:
+        s = self.settings
+        rtol = s.rtol if rtol is None else rtol
         nq, nc = self.dofmap.nq, self.Cq.shape[0]
         res_hist = rec.setdefault("residuals", [])
         for it in range(s.max_newton):
@@ -183,12 +209,13 @@ class Problem:
             if not np.isfinite(norm):
                 rec["reason"] = "non-finite residual"
                 return False
-            if norm <= s.rtol * ref:
+            if norm <= rtol * ref:
                 rec["iterations"] = rec.get("iterations", 0) + it
                 return True
-            Kt = self.KT if Kc is None else (self.KT + T.T @ Kc @ T)
-            A = sparse.bmat([[Kt, self.cscale * self.Cq.T], [self.cscale * self.Cq, None]], format="csc") \
-                if nc else Kt.tocsc()
+            A = self.saddle(Kc)
+            act = np.concatenate([x.pn > 0 for x in st]) if st else np.zeros(0, bool)
+            self._refresh_if_active_set_moved(act)
+            nfac = self.lin.stats["factorizations"]
             t0 = time.perf_counter()
             rhs = -np.concatenate([R - self.cscale * (self.Cq.T @ self.mu), rc])
             try:
@@ -198,6 +225,8 @@ class Problem:
                 return False
             self.stats["solve_time_s"] += time.perf_counter() - t0
             self.stats["newton_iterations"] += 1
+            if self.lin.stats["factorizations"] > nfac:
+                self._factored_active = act
             dq, mu_new = sol[:nq], sol[nq:]
             if not np.all(np.isfinite(dq)):
                 rec["reason"] = "singular tangent (non-finite update)"
@@ -257,11 +286,19 @@ class Problem:
         s = self.settings
         pen_prev = np.inf
         rec["penetration_mm"] = []
+        loose = max(s.rtol, s.uzawa_rtol)
         for k in range(s.max_uzawa):
-            if not self.newton(f_ext, rec):
+            # the multipliers of this pass are provisional unless the penetration already meets its
+            # target: solve to the loose tolerance first, to the full one only when it does
+            if not self.newton(f_ext, rec, rtol=loose):
                 return False
             st = self.states(self.u())
             pen = max([p.penetration(x) for p, x in zip(self.pairs, st)] + [0.0])
+            if pen <= s.max_penetration and loose > s.rtol:
+                if not self.newton(f_ext, rec):
+                    return False
+                st = self.states(self.u())
+                pen = max([p.penetration(x) for p, x in zip(self.pairs, st)] + [0.0])
             rec["penetration_mm"].append(pen)
             rec["uzawa"] = k + 1
             if pen <= s.max_penetration:

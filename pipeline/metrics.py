@@ -71,6 +71,26 @@ def mesh_metrics(d: dict) -> dict[str, Any]:
     }
 
 
+def _most_loaded(detail: dict) -> dict[str, Any]:
+    """The most loaded tooth pair: its load share and the max principal root-fillet stress of its
+    FS tooth (per-tooth arrays of the summary's load step, indexed by FS tooth).
+
+    The cam is 180°-symmetric, so teeth k and k + z/2 carry the same load up to the mesh's
+    asymmetry; they are taken together (pair force summed, share and root stress averaged), so
+    that the pick does not flip between two nearly equal teeth from one mesh to the next. The
+    tooth is reported modulo z/2.
+    """
+    f = _get(detail, "contact", "pair_force_N")
+    s1 = _get(detail, "root_fillet", "max_principal_MPa")
+    share = _get(detail, "contact", "load_share")
+    if not f or not s1 or not share or len(f) % 2:
+        return {}
+    h = len(f) // 2
+    k = max(range(h), key=lambda i: f[i] + f[i + h])
+    return {"most_loaded_tooth": k, "most_loaded_share": 0.5 * (share[k] + share[k + h]),
+            "most_loaded_root_stress_mpa": 0.5 * (s1[k] + s1[k + h])}
+
+
 def fea_metrics(d: dict) -> dict[str, Any]:
     """From fem's summary.json: the load step's headline numbers (and the assembly's max)."""
     out = {}
@@ -83,6 +103,7 @@ def fea_metrics(d: dict) -> dict[str, Any]:
         out[f"{step}_cs_vm_max_mpa"] = _get(m, "cs_von_mises_max", "value")
         if step == "load":
             out["root_stress_max_mpa"] = _get(m, "root_stress", "max")
+            out.update(_most_loaded(m.get("detail", {})))
             out["loaded_pairs"] = _get(m, "loaded_pairs")
             out["peak_pressure_mpa"] = _get(m, "peak_pressure_max")
             out["theta_cs_deg"] = _get(m, "theta_cs_deg")
@@ -94,7 +115,7 @@ def fea_metrics(d: dict) -> dict[str, Any]:
 
 
 FEA_KEYS = ("assembly_fs_vm_max_mpa", "assembly_cs_vm_max_mpa", "load_fs_vm_max_mpa", "load_cs_vm_max_mpa",
-            "root_stress_max_mpa", "loaded_pairs", "peak_pressure_mpa", "theta_cs_deg",
+            "root_stress_max_mpa", "most_loaded_root_stress_mpa", "most_loaded_share", "loaded_pairs", "peak_pressure_mpa", "theta_cs_deg",
             "torsional_stiffness_nm_per_arcmin", "tip_clearance_min_um", "torque_balance_rel",
             "max_penetration_um")
 

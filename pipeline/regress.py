@@ -41,9 +41,9 @@ STAGES = ("conjugate", "profile", "backlash", "mesh", "fea")
 
 # residual-like quantities are checked against their bound, not their value
 RESIDUALS = {"torque_balance_rel": 1e-3, "max_penetration_um": 0.05}
-EXACT = {"n_zones", "loaded_pairs", "backlash_n_interference", "backlash_n_contact"}
+EXACT = {"n_zones", "loaded_pairs", "most_loaded_tooth", "backlash_n_interference", "backlash_n_contact"}
 GEOMETRY_PREFIX = ("zone", "cs_rho", "fit_dev", "ellipse")
-FEA_HINTS = ("mpa", "theta", "stiffness", "clearance", "torque")
+FEA_HINTS = ("mpa", "theta", "stiffness", "clearance", "torque", "share")
 
 
 def tolerance(key: str) -> tuple[str, float]:

@@ -267,11 +267,12 @@ def _cell(v):
 
 PLOT_METRICS = ("zone1_end_deg", "zone2_start_deg", "cs_rho_concave_mm", "cs_rho_convex_mm",
                 "backlash_mean_um", "backlash_max_um", "load_fs_vm_max_mpa", "root_stress_max_mpa",
-                "loaded_pairs", "torsional_stiffness_nm_per_arcmin")
+                "most_loaded_root_stress_mpa", "loaded_pairs", "torsional_stiffness_nm_per_arcmin")
 
 
 def plot_study(rows: list[dict], study: Study, outdir: Path) -> None:
-    """One PNG per varied numeric parameter: every available metric against it, per design."""
+    """One PNG per varied parameter: every available metric against it, per design (a categorical
+    parameter such as ``mesh.level`` on an axis in the study's order)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -281,8 +282,12 @@ def plot_study(rows: list[dict], study: Study, outdir: Path) -> None:
 
     for par in study.varied:
         vals = [r.get(par) for r in rows if r.get("status") == "ok"]
-        if not vals or not all(isinstance(v, (int, float)) for v in vals):
+        if not vals:
             continue
+        cats = None
+        if not all(isinstance(v, (int, float)) for v in vals):
+            cats = list(dict.fromkeys(str(v) for v in vals))
+            rows = [{**r, par: cats.index(str(r[par]))} if str(r.get(par)) in cats else r for r in rows]
         mets = [m for m in PLOT_METRICS if any(isinstance(r.get(m), (int, float)) for r in rows)]
         if not mets:
             continue
@@ -296,6 +301,8 @@ def plot_study(rows: list[dict], study: Study, outdir: Path) -> None:
                 if pts:
                     ax.plot(*zip(*pts), mk, label=design)
             ax.set_xlabel(par)
+            if cats:
+                ax.set_xticks(range(len(cats)), cats)
             ax.set_ylabel(met)
             ax.grid(alpha=0.3)
         for ax in list(axes.flat)[len(mets):]:
