@@ -137,9 +137,10 @@ class FEA:
                        lambda v: v in ("elastic", "rigid"), default="elastic")
     max_penetration_um: float = _f(float, "must lie in (0, 1] µm (max contact penetration at convergence)",
                                    lambda v: 0 < v <= 1, default=0.05)
-    # one increment each by default: frictionless linear elasticity is path-independent (measured on
-    # coarse dca160: 1 vs 4 cam-growth increments agree to 1e-9, 1 vs 2 torque increments to 5e-4,
-    # the penetration tolerance), and a failed increment is cut back automatically
+    # one increment each by default: frictionless linear elasticity is path-independent up to the
+    # contact tolerance (coarse dca160: 1 vs 4 cam-growth increments agree to 1e-9; 1 vs 2 torque
+    # increments move FS von Mises by <= 0.7 % and contact pressures by <= 3.5 %, the slack that
+    # max_penetration_um = 0.05 leaves), and a failed increment is cut back automatically
     assembly_increments: int = _f(int, "must be an integer in [1, 200] (cam-growth increments)",
                                   lambda v: 1 <= v <= 200, default=1)
     load_increments: int = _f(int, "must be an integer in [1, 200] (torque increments)",

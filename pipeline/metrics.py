@@ -115,7 +115,8 @@ def fea_metrics(d: dict) -> dict[str, Any]:
 
 
 FEA_KEYS = ("assembly_fs_vm_max_mpa", "assembly_cs_vm_max_mpa", "load_fs_vm_max_mpa", "load_cs_vm_max_mpa",
-            "root_stress_max_mpa", "most_loaded_root_stress_mpa", "most_loaded_share", "loaded_pairs", "peak_pressure_mpa", "theta_cs_deg",
+            "root_stress_max_mpa", "most_loaded_tooth", "most_loaded_root_stress_mpa", "most_loaded_share",
+            "loaded_pairs", "peak_pressure_mpa", "theta_cs_deg",
             "torsional_stiffness_nm_per_arcmin", "tip_clearance_min_um", "torque_balance_rel",
             "max_penetration_um")
 

@@ -1,8 +1,10 @@
 """The gear model of dca160.
 
-The full assembly + load run takes ~14 min at the coarse mesh level (498 388 DOFs, measured) and
-longer at the default level, so it runs only with ``FEM_GEAR_TEST=1`` (and needs the mesh stage's
-``results/dca160/precise/mesh/model.msh``); the same checks are in every ``summary.json``. Checks, against invariants that do not depend on the solver:
+This test runs the default-mesh precise design (~839 k DOFs, a few minutes) and only with
+``FEM_GEAR_TEST=1`` (it needs the mesh stage's ``results/dca160/precise/mesh/model.msh``); the
+coarse-mesh FEA of both designs runs in every ``make test`` through tests/test_regression.py, which
+checks the torque balance and penetration bounds too. Checks, against invariants that do not
+depend on the solver:
 equilibrium (the moment of the tooth contact forces equals the applied torque within 0.1 %; the
 FS's moments — teeth, cam, held bore rotation — sum to zero), penetration ≤ max_penetration_um,
 the held mean translation of the bore carries no force, the weak θ spring carries nothing.
@@ -33,7 +35,7 @@ def test_tooth_index_convention():
 
 @pytest.mark.slow
 @pytest.mark.skipif(os.environ.get("FEM_GEAR_TEST") != "1",
-                    reason="~14 min or more (see module docstring); set FEM_GEAR_TEST=1")
+                    reason="default-mesh gear FEA (see module docstring); set FEM_GEAR_TEST=1")
 @pytest.mark.skipif(not MESH.is_file(), reason=f"no mesh at {MESH} (run make mesh case=dca160)")
 def test_gear_equilibrium_and_penetration():
     case = load_case(ROOT / "cases" / "dca160.toml")

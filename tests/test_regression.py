@@ -1,13 +1,12 @@
 """Regression: a coarse-mesh dca160 run reproduces the golden metrics within the stated policy.
 
-``make test`` reruns the coarse case up to the mesh stage and compares every metric of those
-stages; the FEA stress summaries of the same golden file are compared when ``FEM_GEAR_TEST=1``
-(the coarse gear FEA takes ~15 min on two cores: too slow for every CI run, see README).
+``make test`` reruns the coarse case through every stage, the contact FEA of both designs included
+(about 3 min on the two cores, the designs in parallel), and compares every metric of the golden
+file: geometry, backlash, mesh statistics and the stress summaries. ``FEM_SKIP_FEA_REGRESSION=1``
+stops after the mesh stage (a quick local run; CI never sets it).
 """
 import json
 import os
-
-import pytest
 
 from pipeline.metrics import FEA_KEYS
 from pipeline.regress import GOLDEN, differences, run_coarse, tolerance
@@ -32,17 +31,16 @@ def _golden():
     return json.loads(GOLDEN.read_text())["designs"]
 
 
-def test_coarse_dca160_geometry_stages_match_golden(tmp_path):
-    golden = {d: {k: v for k, v in m.items() if k not in FEA_KEYS} for d, m in _golden().items()}
-    new = run_coarse(tmp_path, with_fea=False)
+def test_coarse_dca160_matches_golden(tmp_path):
+    """Every stage of the coarse case, both designs, against the golden metrics."""
+    golden = _golden()
+    with_fea = os.environ.get("FEM_SKIP_FEA_REGRESSION") != "1"
+    assert all(k in golden["precise"] for k in FEA_KEYS), "golden file lacks FEA metrics: make regress-update"
+    if not with_fea:
+        golden = {d: {k: v for k, v in m.items() if k not in FEA_KEYS} for d, m in golden.items()}
+    new = run_coarse(tmp_path, with_fea=with_fea)
     diff = differences(golden, new)
     assert not diff, "\n".join(diff)
-
-
-@pytest.mark.slow
-@pytest.mark.skipif(os.environ.get("FEM_GEAR_TEST") != "1", reason="coarse gear FEA ~15 min; FEM_GEAR_TEST=1")
-def test_coarse_dca160_stress_summary_matches_golden(tmp_path):
-    golden = _golden()
-    assert any(k in golden["precise"] for k in FEA_KEYS)
-    diff = differences(golden, run_coarse(tmp_path, with_fea=True))
-    assert not diff, "\n".join(diff)
+    if with_fea:  # the invariants behind the residual metrics, for both designs
+        for d in ("precise", "approximate"):
+            assert new[d]["torque_balance_rel"] < 1e-3 and new[d]["max_penetration_um"] <= 0.05
