@@ -226,6 +226,10 @@ def run_study(study: Study, results_root: str | Path = ROOT / "results", schedul
             if cluster is not None:
                 cluster.close()
     summary = write_study(study, results, outdir, time.perf_counter() - t0)
+    if tuple(study.varied) == ("mesh.level",) and "fea" in study.stages and summary["n_failed"] == 0:
+        from .convergence import write as write_convergence
+
+        write_convergence(outdir, results_root)  # convergence.{json,md} of a mesh-level study
     return summary
 
 

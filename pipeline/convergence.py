@@ -1,0 +1,139 @@
+"""Mesh convergence of the contact FEA from a study over ``mesh.level`` (coarse → default → fine).
+
+Issue 5's criterion: max FS von Mises and the root stress of the most loaded tooth change by ≤ 2 %
+from ``default`` to ``fine``. The most loaded tooth pair can move by one tooth from one mesh to the
+next (neighbouring pairs carry nearly equal loads), and the root stress varies strongly from tooth
+to tooth around the cam, so the root stress is reported two ways: at each mesh's own most loaded
+pair, and at one fixed pair (the finest mesh's most loaded), which is the well-posed convergence
+measure. Pairs k and k + z/2 are averaged (180° symmetry), as in :mod:`pipeline.metrics`.
+
+``python -m pipeline.convergence NAME`` writes ``results/studies/NAME/convergence.{json,md}``;
+:func:`pipeline.study.run_study` calls it when ``mesh.level`` is the only varied parameter.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+from casefile.output import write_json, write_text
+
+LEVEL_ORDER = ("coarse", "default", "fine")
+CRITERION = 0.02  # default → fine, relative
+
+
+def _pair_mean(a: list[float], k: int) -> float:
+    h = len(a) // 2
+    return 0.5 * (a[k % h] + a[k % h + h])
+
+
+def level_row(summary: dict) -> dict[str, Any]:
+    """The convergence quantities of one design at one mesh level, from its ``summary.json``."""
+    d = summary["steps"]["load"]["metrics"]["detail"]
+    f, s1 = d["contact"]["pair_force_N"], d["root_fillet"]["max_principal_MPa"]
+    h = len(f) // 2
+    k = max(range(h), key=lambda i: f[i] + f[i + h])
+    return {"dofs": summary["model"]["mesh_stats"]["dofs"],
+            "fs_vm_max_mpa": d["fs_max_von_mises"]["von_mises_MPa"],
+            "root_s1_max_mpa": max(s1),
+            "most_loaded_tooth": k,
+            "most_loaded_root_s1_mpa": _pair_mean(s1, k),
+            "peak_pressure_mpa": max(d["contact"]["pair_peak_pressure_MPa"]),
+            "loaded_pairs": d["contact"]["loaded_pairs"],
+            "stiffness_nm_per_arcmin": summary["steps"]["load"]["metrics"]["torsional_stiffness_nm_per_arcmin"],
+            "_root_s1": s1,
+            "seconds": summary["timings_s"]["total_s"]}
+
+
+def convergence(rows: dict[str, dict[str, dict]]) -> dict[str, Any]:
+    """rows[design][level] = :func:`level_row`; returns per design the table with relative changes
+    between successive levels and the verdict of the default → fine criterion."""
+    out: dict[str, Any] = {"criterion": f"|fine/default − 1| ≤ {CRITERION:g} for FS max von Mises and "
+                                        "the root stress of the most loaded tooth (fixed pair)",
+                           "designs": {}}
+    for design, by_level in rows.items():
+        levels = [lv for lv in LEVEL_ORDER if lv in by_level]
+        if not levels:
+            continue
+        ref_tooth = by_level[levels[-1]]["most_loaded_tooth"]
+        table = {}
+        for lv in levels:
+            r = {k: v for k, v in by_level[lv].items() if not k.startswith("_")}
+            r["root_s1_fixed_pair_mpa"] = _pair_mean(by_level[lv]["_root_s1"], ref_tooth)
+            table[lv] = r
+        changes = {}
+        for a, b in zip(levels, levels[1:]):
+            changes[f"{a}->{b}"] = {k: table[b][k] / table[a][k] - 1.0 for k in
+                                    ("fs_vm_max_mpa", "root_s1_max_mpa", "most_loaded_root_s1_mpa",
+                                     "root_s1_fixed_pair_mpa", "peak_pressure_mpa", "stiffness_nm_per_arcmin")
+                                    if table[a].get(k) and table[b].get(k) is not None}
+        verdict = None
+        if "default->fine" in changes:
+            c = changes["default->fine"]
+            verdict = {"fs_vm_max": abs(c["fs_vm_max_mpa"]) <= CRITERION,
+                       "root_stress_most_loaded_fixed_pair": abs(c["root_s1_fixed_pair_mpa"]) <= CRITERION}
+        out["designs"][design] = {"fixed_pair_tooth": ref_tooth, "levels": table, "changes": changes,
+                                  "meets_criterion": verdict}
+    return out
+
+
+def markdown(conv: dict) -> str:
+    lines = [f"Criterion: {conv['criterion']}.", ""]
+    for design, d in conv["designs"].items():
+        levels = list(d["levels"])
+        lines += [f"### {design} (fixed pair: tooth {d['fixed_pair_tooth']} and its opposite)", "",
+                  "| quantity | " + " | ".join(levels) + " |", "|---|" + "---|" * len(levels)]
+        for key, name, fmt in (("dofs", "DOFs", "{:,.0f}"), ("fs_vm_max_mpa", "FS max von Mises (MPa)", "{:.1f}"),
+                               ("root_s1_max_mpa", "max root σ1, all teeth (MPa)", "{:.1f}"),
+                               ("root_s1_fixed_pair_mpa", "root σ1 at the fixed most loaded pair (MPa)", "{:.1f}"),
+                               ("most_loaded_tooth", "most loaded pair (tooth mod z/2)", "{}"),
+                               ("most_loaded_root_s1_mpa", "root σ1 at each mesh's most loaded pair (MPa)", "{:.1f}"),
+                               ("peak_pressure_mpa", "peak flank pressure (MPa)", "{:.1f}"),
+                               ("loaded_pairs", "loaded pairs", "{}"),
+                               ("stiffness_nm_per_arcmin", "torsional stiffness (N·m/arcmin)", "{:.2f}"),
+                               ("seconds", "FEA wall time (s)", "{:.0f}")):
+            lines.append(f"| {name} | " + " | ".join(fmt.format(d["levels"][lv][key]) for lv in levels) + " |")
+        for step, ch in d["changes"].items():
+            lines.append("")
+            lines.append(f"{step}: " + ", ".join(f"{k} {100 * v:+.2f} %" for k, v in ch.items()))
+        if d["meets_criterion"] is not None:
+            lines.append("")
+            lines.append("default → fine criterion: " + ", ".join(
+                f"{k} {'met' if ok else 'NOT met'}" for k, ok in d["meets_criterion"].items()))
+        lines.append("")
+    return "\n".join(lines)
+
+
+def from_study(study_dir: Path, results_root: Path) -> dict:
+    """Read a finished mesh-level study (``study.json`` and the variants' cached summaries)."""
+    st = json.loads((study_dir / "study.json").read_text())
+    rows: dict[str, dict[str, dict]] = {}
+    for v in st["variants"]:
+        level = v["overrides"].get("mesh.level")
+        vdir = results_root / "studies" / "cache" / v["key"] / "results"
+        for f in sorted(vdir.glob("*/*/fea/summary.json")):
+            rows.setdefault(f.parent.parent.name, {})[level] = level_row(json.loads(f.read_text()))
+    return convergence(rows)
+
+
+def write(study_dir: Path, results_root: Path) -> dict:
+    conv = from_study(study_dir, results_root)
+    write_json(study_dir / "convergence.json", conv)
+    write_text(study_dir / "convergence.md", "# Mesh convergence\n\n" + markdown(conv))
+    return conv
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m pipeline.convergence")
+    ap.add_argument("study", help="study name (results/studies/NAME)")
+    ap.add_argument("--out", default="results")
+    args = ap.parse_args(argv)
+    root = Path(args.out)
+    conv = write(root / "studies" / args.study, root)
+    print(markdown(conv))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
