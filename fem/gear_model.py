@@ -189,6 +189,10 @@ class GearFEA:
         force = np.bincount(ft, weights=Fq.sum(axis=1), minlength=zf)
         peak = np.zeros(zf)
         np.maximum.at(peak, np.repeat(ft, Fq.shape[1]), st_fl.p.ravel())
+        # contact resolution: slave facets carrying pressure per pair (a Hertzian patch needs several
+        # elements across it; one or two mean the peak pressure and the contact compliance, and so
+        # the load sharing, are set by the mesh)
+        n_facets = np.bincount(ft, weights=(st_fl.p.max(axis=1) > 0).astype(float), minlength=zf).astype(int)
         total = force.sum()
         share = force / total if total > 0 else np.zeros(zf)
         loaded = force > 0.01 * force.max() if total > 0 else np.zeros(zf, bool)
@@ -198,6 +202,7 @@ class GearFEA:
         m_teeth = float(np.sum(st_fl.x[0] * fy - st_fl.x[1] * fx))
         out["contact"] = {
             "pair_force_N": force.tolist(), "pair_peak_pressure_MPa": peak.tolist(),
+            "pair_contact_facets": n_facets.tolist(),
             "load_share": share.tolist(), "loaded_pairs": int(loaded.sum()),
             "loaded_pair_teeth": np.flatnonzero(loaded).tolist(),
             "total_normal_force_N": float(total),

@@ -28,18 +28,34 @@ def _pair_mean(a: list[float], k: int) -> float:
     return 0.5 * (a[k % h] + a[k % h + h])
 
 
-def level_row(summary: dict) -> dict[str, Any]:
-    """The convergence quantities of one design at one mesh level, from its ``summary.json``."""
+def hertz_half_width_um(force_n: float, peak_mpa: float, face_width_mm: float) -> float:
+    """Contact half-width (µm) that a Hertzian line contact with this force and peak pressure has:
+    p0 = 2P/(πb) with P = F/b_w, so b = 2F/(π p0 b_w). Compared with the flank element size it
+    says whether the contact patch is resolved (it needs several elements across 2b)."""
+    return 2.0 * force_n / (3.141592653589793 * peak_mpa * face_width_mm) * 1e3 if peak_mpa > 0 else 0.0
+
+
+def level_row(summary: dict, h_flank_mm: float | None = None) -> dict[str, Any]:
+    """The convergence quantities of one design at one mesh level, from its ``summary.json`` (and
+    the engaged-flank element size of its mesh, if known)."""
     d = summary["steps"]["load"]["metrics"]["detail"]
     f, s1 = d["contact"]["pair_force_N"], d["root_fillet"]["max_principal_MPa"]
+    pk = d["contact"]["pair_peak_pressure_MPa"]
     h = len(f) // 2
     k = max(range(h), key=lambda i: f[i] + f[i + h])
+    kk = k if f[k] >= f[k + h] else k + h
+    bw = summary["model"].get("face_width_mm", 10.0)
     return {"dofs": summary["model"]["mesh_stats"]["dofs"],
+            "h_flank_um": 1e3 * h_flank_mm if h_flank_mm else None,
             "fs_vm_max_mpa": d["fs_max_von_mises"]["von_mises_MPa"],
+            "fs_vm_max_r_mm": d["fs_max_von_mises"].get("r_mm"),
+            "root_vm_max_mpa": max(d["root_fillet"]["von_mises_MPa"]),
             "root_s1_max_mpa": max(s1),
             "most_loaded_tooth": k,
             "most_loaded_root_s1_mpa": _pair_mean(s1, k),
-            "peak_pressure_mpa": max(d["contact"]["pair_peak_pressure_MPa"]),
+            "peak_pressure_mpa": max(pk),
+            "most_loaded_half_width_um": hertz_half_width_um(f[kk], pk[kk], bw),
+            "most_loaded_contact_facets": (d["contact"].get("pair_contact_facets") or [None] * len(f))[kk],
             "loaded_pairs": d["contact"]["loaded_pairs"],
             "stiffness_nm_per_arcmin": summary["steps"]["load"]["metrics"]["torsional_stiffness_nm_per_arcmin"],
             "_root_s1": s1,
@@ -65,13 +81,15 @@ def convergence(rows: dict[str, dict[str, dict]]) -> dict[str, Any]:
         changes = {}
         for a, b in zip(levels, levels[1:]):
             changes[f"{a}->{b}"] = {k: table[b][k] / table[a][k] - 1.0 for k in
-                                    ("fs_vm_max_mpa", "root_s1_max_mpa", "most_loaded_root_s1_mpa",
+                                    ("fs_vm_max_mpa", "root_vm_max_mpa", "root_s1_max_mpa",
+                                     "most_loaded_root_s1_mpa",
                                      "root_s1_fixed_pair_mpa", "peak_pressure_mpa", "stiffness_nm_per_arcmin")
                                     if table[a].get(k) and table[b].get(k) is not None}
         verdict = None
         if "default->fine" in changes:
             c = changes["default->fine"]
             verdict = {"fs_vm_max": abs(c["fs_vm_max_mpa"]) <= CRITERION,
+                       "fs_root_fillet_vm_max": abs(c["root_vm_max_mpa"]) <= CRITERION,
                        "root_stress_most_loaded_fixed_pair": abs(c["root_s1_fixed_pair_mpa"]) <= CRITERION}
         out["designs"][design] = {"fixed_pair_tooth": ref_tooth, "levels": table, "changes": changes,
                                   "meets_criterion": verdict}
@@ -84,16 +102,22 @@ def markdown(conv: dict) -> str:
         levels = list(d["levels"])
         lines += [f"### {design} (fixed pair: tooth {d['fixed_pair_tooth']} and its opposite)", "",
                   "| quantity | " + " | ".join(levels) + " |", "|---|" + "---|" * len(levels)]
-        for key, name, fmt in (("dofs", "DOFs", "{:,.0f}"), ("fs_vm_max_mpa", "FS max von Mises (MPa)", "{:.1f}"),
+        fmt_opt = lambda f: (lambda v: "—" if v is None else f.format(v))  # noqa: E731
+        for key, name, fmt in (("dofs", "DOFs", "{:,.0f}"), ("h_flank_um", "engaged-flank element size (µm)", "{:.0f}"),
+                               ("fs_vm_max_mpa", "FS max von Mises, whole body (MPa)", "{:.1f}"),
+                               ("fs_vm_max_r_mm", "  its radius (mm)", "{:.3f}"),
+                               ("root_vm_max_mpa", "FS root-fillet max von Mises (MPa)", "{:.1f}"),
                                ("root_s1_max_mpa", "max root σ1, all teeth (MPa)", "{:.1f}"),
                                ("root_s1_fixed_pair_mpa", "root σ1 at the fixed most loaded pair (MPa)", "{:.1f}"),
                                ("most_loaded_tooth", "most loaded pair (tooth mod z/2)", "{}"),
                                ("most_loaded_root_s1_mpa", "root σ1 at each mesh's most loaded pair (MPa)", "{:.1f}"),
                                ("peak_pressure_mpa", "peak flank pressure (MPa)", "{:.1f}"),
+                               ("most_loaded_half_width_um", "Hertz half-width of the most loaded pair (µm)", "{:.1f}"),
+                               ("most_loaded_contact_facets", "slave facets in contact, most loaded pair", "{}"),
                                ("loaded_pairs", "loaded pairs", "{}"),
                                ("stiffness_nm_per_arcmin", "torsional stiffness (N·m/arcmin)", "{:.2f}"),
                                ("seconds", "FEA wall time (s)", "{:.0f}")):
-            lines.append(f"| {name} | " + " | ".join(fmt.format(d["levels"][lv][key]) for lv in levels) + " |")
+            lines.append(f"| {name} | " + " | ".join(fmt_opt(fmt)(d["levels"][lv].get(key)) for lv in levels) + " |")
         for step, ch in d["changes"].items():
             lines.append("")
             lines.append(f"{step}: " + ", ".join(f"{k} {100 * v:+.2f} %" for k, v in ch.items()))
@@ -113,7 +137,9 @@ def from_study(study_dir: Path, results_root: Path) -> dict:
         level = v["overrides"].get("mesh.level")
         vdir = results_root / "studies" / "cache" / v["key"] / "results"
         for f in sorted(vdir.glob("*/*/fea/summary.json")):
-            rows.setdefault(f.parent.parent.name, {})[level] = level_row(json.loads(f.read_text()))
+            q = f.parent.parent / "mesh" / "quality.json"
+            h = json.loads(q.read_text()).get("sizes_mm", {}).get("h_flank") if q.is_file() else None
+            rows.setdefault(f.parent.parent.name, {})[level] = level_row(json.loads(f.read_text()), h)
     return convergence(rows)
 
 
