@@ -105,8 +105,9 @@ def _teeth_json(case, fs_ring, fs_tags, cs_ring, cs_tags, engaged, built) -> dic
 
 
 def mesh_design(case: Case, tooth_space, out_dir: str | Path, method: str = "", level: str | None = None,
-                pictures: bool = True) -> dict:
-    """Mesh the FS, CS and cam of one design into ``out_dir``; returns the quality summary."""
+                pictures: bool = True, patches: dict | None = None) -> dict:
+    """Mesh the FS, CS and cam of one design into ``out_dir``; returns the quality summary.
+    ``patches``: optional contact-patch refinements (see :func:`meshing.model.build_and_mesh`)."""
     t0 = time.perf_counter()
     out_dir = Path(out_dir)
     fs, cs, overlap = prepare(case, tooth_space, f"{method}: " if method else "")
@@ -116,7 +117,7 @@ def mesh_design(case: Case, tooth_space, out_dir: str | Path, method: str = "", 
     t1 = time.perf_counter()
     with atomic_path(out_dir / "model.msh") as tmp:
         built = build_and_mesh(str(tmp), fs_ring, fs.r_bore, cs_ring, cs.outer_radius,
-                               cam_points(case, sizes.sag), sizes, engaged)
+                               cam_points(case, sizes.sag), sizes, engaged, patches)
         t2 = time.perf_counter()
         mesh, _ = load(tmp)
         summary = summarize(case, mesh, fs, cs, sizes)
@@ -149,6 +150,8 @@ def mesh_design(case: Case, tooth_space, out_dir: str | Path, method: str = "", 
     summary["timings_s"] = {"checks": t1 - t0, "gmsh": t2 - t1, "statistics": t3 - t2, "pictures": t4 - t3,
                             "total": t4 - t0}
     summary["method"] = method
+    if patches:
+        summary["contact_patches"] = {k: len(v) for k, v in patches.items()}
     summary["provenance"] = provenance(case)
     write_json(out_dir / "quality.json", summary)
     return summary

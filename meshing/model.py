@@ -113,9 +113,22 @@ def _threshold(fld, curves: list[int], lengths: list[float], h_min: float, h_max
     return th
 
 
-def _body_field(gmsh, surface: int, curves: list[tuple[int, float, float]], sizes: MeshSizes, h_cap: float) -> int:
-    """Min of Distance+Threshold fields (one per distinct curve size below the cap) and the cap,
-    restricted to the body's surface and its boundary. ``curves``: (tag, length, size)."""
+def _ball(fld, x: float, y: float, radius: float, h_in: float, h_cap: float, growth: float) -> int:
+    """Size h_in within ``radius`` of (x, y), growing linearly by ``growth`` per mm to h_cap (a
+    contact patch refinement; beyond the transition layer the value is the cap, so it never
+    coarsens or refines anything else in a Min)."""
+    b = fld.add("Ball")
+    for k, v in (("XCenter", x), ("YCenter", y), ("ZCenter", 0.0), ("Radius", radius), ("VIn", h_in),
+                 ("VOut", h_cap), ("Thickness", max(h_cap - h_in, 0.0) / growth)):
+        fld.setNumber(b, k, float(v))
+    return b
+
+
+def _body_field(gmsh, surface: int, curves: list[tuple[int, float, float]], sizes: MeshSizes, h_cap: float,
+                patches: list[tuple[float, float, float, float]] = ()) -> int:
+    """Min of Distance+Threshold fields (one per distinct curve size below the cap), the cap and
+    optional contact-patch balls (x, y, radius, size), restricted to the body's surface and its
+    boundary. ``curves``: (tag, length, size)."""
     fld = gmsh.model.mesh.field
     by_h: dict[float, list[tuple[int, float]]] = {}
     for tag, length, h in curves:
@@ -126,6 +139,7 @@ def _body_field(gmsh, surface: int, curves: list[tuple[int, float, float]], size
     cap = fld.add("MathEval")
     fld.setString(cap, "F", repr(float(h_cap)))
     parts.append(cap)
+    parts += [_ball(fld, x, y, r, h, h_cap, sizes.growth) for x, y, r, h in patches]
     mn = fld.add("Min")
     fld.setNumbers(mn, "FieldsList", parts)
     rs = fld.add("Restrict")
@@ -136,13 +150,15 @@ def _body_field(gmsh, surface: int, curves: list[tuple[int, float, float]], size
 
 
 def build_and_mesh(path: str, fs_ring: list[Labelled], r_bore: float, cs_ring: list[Labelled], r_outer: float,
-                   cam_points: np.ndarray, sizes: MeshSizes, engaged) -> Built:
+                   cam_points: np.ndarray, sizes: MeshSizes, engaged, patches: dict | None = None) -> Built:
     """Build the three bodies in gmsh, mesh them (linear triangles) and write ``path`` (MSH 4.1).
 
     ``cam_points``: (n, 2) exact points of the cam contour (mm), in order, not repeating the
     first (a multiple of CAM_SPLINES); the cam boundary is CAM_SPLINES interpolating splines
     through them.
-    ``engaged(lp) -> bool`` tells which tooth curves are refined.
+    ``engaged(lp) -> bool`` tells which tooth curves are refined. ``patches``: optional
+    {"fs": [(x, y, radius, size)], "cs": [...]} contact-patch refinements (mm), FS in its reference
+    (meshed, undeformed) frame, CS in the assembled frame (see pipeline/refine.py).
     """
     import gmsh
 
@@ -196,9 +212,11 @@ def build_and_mesh(path: str, fs_ring: list[Labelled], r_bore: float, cs_ring: l
             return [(t, math.pi * radius / 2, curve_size(group, radius, False, sizes, cap)) for t in tags]
 
         f_fs = _body_field(gmsh, s_fs, sized(fs_ring, b.fs_curves, sizes.h_rim)
-                           + circle_sized(bore, "fs_bore", r_bore, sizes.h_rim), sizes, sizes.h_rim)
+                           + circle_sized(bore, "fs_bore", r_bore, sizes.h_rim), sizes, sizes.h_rim,
+                           (patches or {}).get("fs", ()))
         f_cs = _body_field(gmsh, s_cs, sized(cs_ring, b.cs_curves, sizes.h_cs_max)
-                           + circle_sized(outer, "cs_outer", r_outer, sizes.h_cs_max), sizes, sizes.h_cs_max)
+                           + circle_sized(outer, "cs_outer", r_outer, sizes.h_cs_max), sizes, sizes.h_cs_max,
+                           (patches or {}).get("cs", ()))
         seg = np.linalg.norm(np.roll(cam_points, -1, axis=0) - cam_points, axis=1)
         h_c = min(float(seg.max()), sizes.h_cam)           # one element per point spacing
         f_cam = _body_field(gmsh, s_cam, [(t, float(seg[cut[k]:cut[k + 1]].sum()), h_c) for k, t in enumerate(cam)],
