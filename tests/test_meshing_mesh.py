@@ -193,3 +193,36 @@ def test_real_profiles(case, method):
     mesh, _ = load(q.parent / "model.msh")
     assert all(len(mesh.boundaries[n]) for n in PHYSICAL_CURVES)
     assert all(len(mesh.subdomains[n]) for n in PHYSICAL_SURFACES)
+
+
+def test_contact_patch_refinement(case, tmp_path):
+    """A contact patch (gmsh Ball field) refines the flank facets inside it to its size and leaves
+    the mesh away from it as it was (pipeline/refine.py's second pass)."""
+    fs, cs, _ = prepare(case, fixture_tooth_space(case))
+    sizes = sizes_for(case, fs.root_fillet.length, "coarse")
+    base = tmp_path / "base.msh"
+    build_and_mesh(str(base), fs.ring(), fs.r_bore, cs.ring(), cs.outer_radius, cam_points(case, sizes.sag), sizes,
+                   engaged_predicate(case))
+    m0, _ = load(base)
+    # a patch on the right flank of FS tooth 0: the flank facet midpoint nearest to (0.25, 25.5)
+    f = m0.facets[:, m0.boundaries["fs_flanks"]]
+    mid = 0.5 * (m0.p[:, f[0]] + m0.p[:, f[1]])
+    c = mid[:, np.argmin(np.hypot(mid[0] - 0.25, mid[1] - 25.5))]
+    h, rad = 0.004, 0.03
+    pat = tmp_path / "patch.msh"
+    build_and_mesh(str(pat), fs.ring(), fs.r_bore, cs.ring(), cs.outer_radius, cam_points(case, sizes.sag), sizes,
+                   engaged_predicate(case), patches={"fs": [(float(c[0]), float(c[1]), rad, h)], "cs": []})
+    m1, _ = load(pat)
+
+    def flank_lengths(m, near: bool):
+        ff = m.facets[:, m.boundaries["fs_flanks"]]
+        md = 0.5 * (m.p[:, ff[0]] + m.p[:, ff[1]])
+        L = np.linalg.norm(m.p[:, ff[0]] - m.p[:, ff[1]], axis=0)
+        d = np.hypot(md[0] - c[0], md[1] - c[1])
+        return L[d < rad - h] if near else L[d > 1.0]
+
+    inside = flank_lengths(m1, True)
+    assert inside.size >= 2 * (rad - h) / h * 0.8 and inside.max() <= 1.2 * h   # ≈ h inside the ball
+    assert flank_lengths(m0, True).min() > 5 * h                                 # it was coarse there
+    far0, far1 = np.sort(flank_lengths(m0, False)), np.sort(flank_lengths(m1, False))
+    assert far0.size == far1.size and np.allclose(far0, far1, rtol=1e-6)         # nothing else moved
