@@ -96,7 +96,24 @@ def refine_design(case, method: str, out: Path, h_contact_um: float, margin_um: 
     print(f"refine {case.name}/{method} h_contact {h_contact_um:g} µm: {len(pt['fs'])} patches, "
           f"{s['model']['mesh_stats']['dofs']} DOFs (mesh {t1 - t0:.0f} s, FEA {s['timings_s']['total_s']:.0f} s)",
           flush=True)
+    first = json.loads((d / "fea" / "summary.json").read_text())
+    table = passes_table(first, s)
+    write_json(root / "passes.json", {"h_contact_um": h_contact_um, "first_pass": str(d / "fea"),
+                                      "second_pass": str(md / "fea"), "metrics": table})
+    for k, (a, b) in table.items():
+        print(f"  {k:<44} {a:>12.4g} {b:>12.4g}")
     return s
+
+
+def passes_table(first: dict, second: dict) -> dict[str, tuple[float, float]]:
+    """Headline contact and stress numbers of the two passes, side by side."""
+    from .convergence import level_row
+
+    a, b = level_row(first), level_row(second)
+    keys = ("dofs", "root_vm_max_mpa", "fs_vm_max_mpa", "fs_vm_max_r_mm", "peak_pressure_mpa",
+            "most_loaded_half_width_um", "most_loaded_contact_facets", "loaded_pairs", "stiffness_nm_per_arcmin",
+            "most_loaded_root_s1_mpa")
+    return {k: (a[k], b[k]) for k in keys if a.get(k) is not None and b.get(k) is not None}
 
 
 def main(argv=None) -> int:

@@ -28,3 +28,17 @@ def test_patches_by_tooth_and_side_with_bore_excluded():
     assert math.isclose(r, np.max(np.hypot(*(X[:, :3] - c0[:, None]))) + 0.01)
     xc, yc, rc = pt["cs"][0]
     assert np.allclose([xc, yc], c0 + [0.0, 0.3]) and math.isclose(rc, r)
+
+
+def test_passes_table_side_by_side():
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_convergence import _summary
+
+    from pipeline.refine import passes_table
+
+    t = passes_table(_summary(1.0, 1), _summary(2.0, 1))
+    assert t["fs_vm_max_mpa"] == (500.0, 1000.0) and t["loaded_pairs"] == (4, 4)
+    assert math.isclose(t["peak_pressure_mpa"][1], 2 * t["peak_pressure_mpa"][0])
