@@ -152,7 +152,7 @@ class GearFEA:
         """Every metric of fea_model.md for the current state; and the nodal fields for export."""
         t0 = time.perf_counter()
         case, model, pr = self.case, self.model, self.problem
-        zf, zc = case.gear.zf, case.gear.zc
+        zf = case.gear.zf
         u = pr.u()
         S = nodal_stress(model, self.materials, u)
         vm = von_mises(S)

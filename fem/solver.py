@@ -197,7 +197,7 @@ class Problem:
     def newton(self, f_ext: np.ndarray, rec: dict, rtol: float | None = None) -> bool:
         s = self.settings
         rtol = s.rtol if rtol is None else rtol
-        nq, nc = self.dofmap.nq, self.Cq.shape[0]
+        nq = self.dofmap.nq
         res_hist = rec.setdefault("residuals", [])
         for it in range(s.max_newton):
             R, rc, ref, st, Kc = self.residual(self.q, self.mu, f_ext, with_tangent=True)

@@ -71,7 +71,6 @@ def refine_design(case, method: str, out: Path, h_contact_um: float, margin_um: 
     """Pass 2 of one design at one contact size; returns the FEA summary (also written)."""
     from fem.run import run_design
     from meshing.build import mesh_design
-    from meshing.fs_geometry import FSTooth  # noqa: F401  (import check: the meshing stage is present)
     from meshing.source import load_tooth_space
 
     d = out / case.name / method
@@ -88,7 +87,7 @@ def refine_design(case, method: str, out: Path, h_contact_um: float, margin_um: 
     md = root / case.name / method
     t0 = time.perf_counter()
     ts = load_tooth_space(d / "cs_profile.json", case, method)
-    q = mesh_design(case, ts, md / "mesh", method, pictures=pictures, patches=patches)
+    mesh_design(case, ts, md / "mesh", method, pictures=pictures, patches=patches)
     write_json(md / "mesh" / "patches.json", {"h_contact_um": h_contact_um, "margin_um": margin_um,
                                               "source": str(vtu), "patches_mm": pt})
     t1 = time.perf_counter()

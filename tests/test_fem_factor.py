@@ -30,9 +30,9 @@ def test_factor_matches_dense(which):
     rng = np.random.default_rng(1)
     B = rng.standard_normal((A.shape[0], 3))
     X_ref = np.linalg.solve(A.toarray(), B)
-    f = factorize = factor.factorize(A, which)
+    f = factor.factorize(A, which)
     assert f.name == which
-    X = factorize.solve(B)
+    X = f.solve(B)
     assert np.abs(X - X_ref).max() / np.abs(X_ref).max() < 1e-8
     x = f.solve(B[:, 0])  # 1-D right-hand side
     assert x.shape == (A.shape[0],)
