@@ -281,6 +281,11 @@ class Problem:
                 side = 1
         return a
 
+    def _penetration(self):
+        """Contact states at the current u and the largest penetration over all pairs (mm)."""
+        st = self.states(self.u())
+        return st, max([p.penetration(x) for p, x in zip(self.pairs, st)] + [0.0])
+
     def increment(self, f_ext: np.ndarray, rec: dict) -> bool:
         """Newton + Uzawa at fixed load until residual and penetration are converged."""
         s = self.settings
@@ -292,13 +297,11 @@ class Problem:
             # target: solve to the loose tolerance first, to the full one only when it does
             if not self.newton(f_ext, rec, rtol=loose):
                 return False
-            st = self.states(self.u())
-            pen = max([p.penetration(x) for p, x in zip(self.pairs, st)] + [0.0])
+            st, pen = self._penetration()
             if pen <= s.max_penetration and loose > s.rtol:
                 if not self.newton(f_ext, rec):
                     return False
-                st = self.states(self.u())
-                pen = max([p.penetration(x) for p, x in zip(self.pairs, st)] + [0.0])
+                st, pen = self._penetration()
             rec["penetration_mm"].append(pen)
             rec["uzawa"] = k + 1
             if pen <= s.max_penetration:

@@ -12,7 +12,6 @@ is not in the tooth-space air region. A depth above ``mesh.interference_tol_um``
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,7 +21,7 @@ from casefile import Case
 from conjugate.curves import sample_chain
 from conjugate.kinematics import Ellipse
 
-from .chain import distance_to_chain, polar_angle, rot
+from .chain import distance_to_chain, polar_angle
 from .cs_geometry import CSRing
 from .fs_geometry import FSTooth
 

@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from .chain import distance_to_chain, polar_angle, rot
+from .chain import distance_to_chain, polar_angle
 
 
 def triangle_measures(p: np.ndarray, t: np.ndarray) -> dict[str, np.ndarray]:

@@ -14,25 +14,23 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 from typing import Any
 
 from casefile.output import write_json, write_text
 
+from .metrics import most_loaded_pair, pair_mean
+
 LEVEL_ORDER = ("coarse", "default", "fine")
 CRITERION = 0.02  # default → fine, relative
-
-
-def _pair_mean(a: list[float], k: int) -> float:
-    h = len(a) // 2
-    return 0.5 * (a[k % h] + a[k % h + h])
 
 
 def hertz_half_width_um(force_n: float, peak_mpa: float, face_width_mm: float) -> float:
     """Contact half-width (µm) that a Hertzian line contact with this force and peak pressure has:
     p0 = 2P/(πb) with P = F/b_w, so b = 2F/(π p0 b_w). Compared with the flank element size it
     says whether the contact patch is resolved (it needs several elements across 2b)."""
-    return 2.0 * force_n / (3.141592653589793 * peak_mpa * face_width_mm) * 1e3 if peak_mpa > 0 else 0.0
+    return 2.0 * force_n / (math.pi * peak_mpa * face_width_mm) * 1e3 if peak_mpa > 0 else 0.0
 
 
 def level_row(summary: dict, h_flank_mm: float | None = None) -> dict[str, Any]:
@@ -41,10 +39,8 @@ def level_row(summary: dict, h_flank_mm: float | None = None) -> dict[str, Any]:
     d = summary["steps"]["load"]["metrics"]["detail"]
     f, s1 = d["contact"]["pair_force_N"], d["root_fillet"]["max_principal_MPa"]
     pk = d["contact"]["pair_peak_pressure_MPa"]
-    h = len(f) // 2
-    k = max(range(h), key=lambda i: f[i] + f[i + h])
-    kk = k if f[k] >= f[k + h] else k + h
-    bw = summary["model"].get("face_width_mm", 10.0)
+    k, kk = most_loaded_pair(f)
+    bw = summary["model"]["face_width_mm"]
     return {"dofs": summary["model"]["mesh_stats"]["dofs"],
             "h_flank_um": 1e3 * h_flank_mm if h_flank_mm else None,
             "fs_vm_max_mpa": d["fs_max_von_mises"]["von_mises_MPa"],
@@ -52,7 +48,7 @@ def level_row(summary: dict, h_flank_mm: float | None = None) -> dict[str, Any]:
             "root_vm_max_mpa": max(d["root_fillet"]["von_mises_MPa"]),
             "root_s1_max_mpa": max(s1),
             "most_loaded_tooth": k,
-            "most_loaded_root_s1_mpa": _pair_mean(s1, k),
+            "most_loaded_root_s1_mpa": pair_mean(s1, k),
             "peak_pressure_mpa": max(pk),
             "most_loaded_half_width_um": hertz_half_width_um(f[kk], pk[kk], bw),
             "most_loaded_contact_facets": (d["contact"].get("pair_contact_facets") or [None] * len(f))[kk],
@@ -76,7 +72,7 @@ def convergence(rows: dict[str, dict[str, dict]]) -> dict[str, Any]:
         table = {}
         for lv in levels:
             r = {k: v for k, v in by_level[lv].items() if not k.startswith("_")}
-            r["root_s1_fixed_pair_mpa"] = _pair_mean(by_level[lv]["_root_s1"], ref_tooth)
+            r["root_s1_fixed_pair_mpa"] = pair_mean(by_level[lv]["_root_s1"], ref_tooth)
             table[lv] = r
         changes = {}
         for a, b in zip(levels, levels[1:]):
@@ -96,28 +92,38 @@ def convergence(rows: dict[str, dict[str, dict]]) -> dict[str, Any]:
     return out
 
 
+# (key of level_row, label, format) of the markdown table
+TABLE_ROWS = (
+    ("dofs", "DOFs", "{:,.0f}"),
+    ("h_flank_um", "engaged-flank element size (µm)", "{:.0f}"),
+    ("fs_vm_max_mpa", "FS max von Mises, whole body (MPa)", "{:.1f}"),
+    ("fs_vm_max_r_mm", "  its radius (mm)", "{:.3f}"),
+    ("root_vm_max_mpa", "FS root-fillet max von Mises (MPa)", "{:.1f}"),
+    ("root_s1_max_mpa", "max root σ1, all teeth (MPa)", "{:.1f}"),
+    ("root_s1_fixed_pair_mpa", "root σ1 at the fixed most loaded pair (MPa)", "{:.1f}"),
+    ("most_loaded_tooth", "most loaded pair (tooth mod z/2)", "{}"),
+    ("most_loaded_root_s1_mpa", "root σ1 at each mesh's most loaded pair (MPa)", "{:.1f}"),
+    ("peak_pressure_mpa", "peak flank pressure (MPa)", "{:.1f}"),
+    ("most_loaded_half_width_um", "Hertz half-width of the most loaded pair (µm)", "{:.1f}"),
+    ("most_loaded_contact_facets", "slave facets in contact, most loaded pair", "{}"),
+    ("loaded_pairs", "loaded pairs", "{}"),
+    ("stiffness_nm_per_arcmin", "torsional stiffness (N·m/arcmin)", "{:.2f}"),
+    ("seconds", "FEA wall time (s)", "{:.0f}"),
+)
+
+
+def _fmt(fmt: str, v) -> str:
+    return "—" if v is None else fmt.format(v)
+
+
 def markdown(conv: dict) -> str:
     lines = [f"Criterion: {conv['criterion']}.", ""]
     for design, d in conv["designs"].items():
         levels = list(d["levels"])
         lines += [f"### {design} (fixed pair: tooth {d['fixed_pair_tooth']} and its opposite)", "",
                   "| quantity | " + " | ".join(levels) + " |", "|---|" + "---|" * len(levels)]
-        fmt_opt = lambda f: (lambda v: "—" if v is None else f.format(v))  # noqa: E731
-        for key, name, fmt in (("dofs", "DOFs", "{:,.0f}"), ("h_flank_um", "engaged-flank element size (µm)", "{:.0f}"),
-                               ("fs_vm_max_mpa", "FS max von Mises, whole body (MPa)", "{:.1f}"),
-                               ("fs_vm_max_r_mm", "  its radius (mm)", "{:.3f}"),
-                               ("root_vm_max_mpa", "FS root-fillet max von Mises (MPa)", "{:.1f}"),
-                               ("root_s1_max_mpa", "max root σ1, all teeth (MPa)", "{:.1f}"),
-                               ("root_s1_fixed_pair_mpa", "root σ1 at the fixed most loaded pair (MPa)", "{:.1f}"),
-                               ("most_loaded_tooth", "most loaded pair (tooth mod z/2)", "{}"),
-                               ("most_loaded_root_s1_mpa", "root σ1 at each mesh's most loaded pair (MPa)", "{:.1f}"),
-                               ("peak_pressure_mpa", "peak flank pressure (MPa)", "{:.1f}"),
-                               ("most_loaded_half_width_um", "Hertz half-width of the most loaded pair (µm)", "{:.1f}"),
-                               ("most_loaded_contact_facets", "slave facets in contact, most loaded pair", "{}"),
-                               ("loaded_pairs", "loaded pairs", "{}"),
-                               ("stiffness_nm_per_arcmin", "torsional stiffness (N·m/arcmin)", "{:.2f}"),
-                               ("seconds", "FEA wall time (s)", "{:.0f}")):
-            lines.append(f"| {name} | " + " | ".join(fmt_opt(fmt)(d["levels"][lv].get(key)) for lv in levels) + " |")
+        for key, name, fmt in TABLE_ROWS:
+            lines.append(f"| {name} | " + " | ".join(_fmt(fmt, d["levels"][lv].get(key)) for lv in levels) + " |")
         for step, ch in d["changes"].items():
             lines.append("")
             lines.append(f"{step}: " + ", ".join(f"{k} {100 * v:+.2f} %" for k, v in ch.items()))

@@ -71,24 +71,33 @@ def mesh_metrics(d: dict) -> dict[str, Any]:
     }
 
 
-def _most_loaded(detail: dict) -> dict[str, Any]:
-    """The most loaded tooth pair: its load share and the max principal root-fillet stress of its
-    FS tooth (per-tooth arrays of the summary's load step, indexed by FS tooth).
+def most_loaded_pair(force: list[float]) -> tuple[int, int]:
+    """(k, kk): the most loaded tooth pair modulo z/2 — teeth k and k + z/2 carry the same load up to
+    the mesh's asymmetry (180°-symmetric cam), so their forces are summed and the pick does not flip
+    between two nearly equal teeth from one mesh to the next — and kk, the more loaded of the two."""
+    h = len(force) // 2
+    k = max(range(h), key=lambda i: force[i] + force[i + h])
+    return k, (k if force[k] >= force[k + h] else k + h)
 
-    The cam is 180°-symmetric, so teeth k and k + z/2 carry the same load up to the mesh's
-    asymmetry; they are taken together (pair force summed, share and root stress averaged), so
-    that the pick does not flip between two nearly equal teeth from one mesh to the next. The
-    tooth is reported modulo z/2.
-    """
+
+def pair_mean(a: list[float], k: int) -> float:
+    """Mean of a per-tooth quantity over teeth k and k + z/2."""
+    h = len(a) // 2
+    return 0.5 * (a[k % h] + a[k % h + h])
+
+
+def _most_loaded(detail: dict) -> dict[str, Any]:
+    """The most loaded tooth pair (:func:`most_loaded_pair`): its load share and the max principal
+    root-fillet stress of its FS tooth, averaged over the pair (per-tooth arrays of the summary's
+    load step, indexed by FS tooth)."""
     f = _get(detail, "contact", "pair_force_N")
     s1 = _get(detail, "root_fillet", "max_principal_MPa")
     share = _get(detail, "contact", "load_share")
     if not f or not s1 or not share or len(f) % 2:
         return {}
-    h = len(f) // 2
-    k = max(range(h), key=lambda i: f[i] + f[i + h])
-    return {"most_loaded_tooth": k, "most_loaded_share": 0.5 * (share[k] + share[k + h]),
-            "most_loaded_root_stress_mpa": 0.5 * (s1[k] + s1[k + h])}
+    k, _ = most_loaded_pair(f)
+    return {"most_loaded_tooth": k, "most_loaded_share": pair_mean(share, k),
+            "most_loaded_root_stress_mpa": pair_mean(s1, k)}
 
 
 def fea_metrics(d: dict) -> dict[str, Any]:

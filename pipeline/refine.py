@@ -38,10 +38,12 @@ def contact_patches(X: np.ndarray, U: np.ndarray, p: np.ndarray, zf: int, r_min:
     X, U: (2, n) reference coordinates and displacements; p: (n,) nodal contact pressure. Groups:
     FS tooth (nearest tooth axis, angle from +Y towards +X) × flank side. "fs": reference frame;
     "cs": displaced points (the CS surface they touch)."""
+    from fem.gear_model import tooth_index
+
     r = np.hypot(X[0], X[1])
     sel = (p > 0) & (r > r_min)
     ang = np.arctan2(X[0, sel], X[1, sel])
-    tooth = np.mod(np.rint(ang * zf / (2 * math.pi)).astype(np.int64), zf)
+    tooth = tooth_index(X[:, sel], zf)
     axis = 2 * math.pi * tooth / zf
     side = np.sign(np.angle(np.exp(1j * (ang - axis)))).astype(np.int64)
     key = 2 * tooth + (side > 0)

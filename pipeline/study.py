@@ -288,10 +288,10 @@ def plot_study(rows: list[dict], study: Study, outdir: Path) -> None:
         vals = [r.get(par) for r in rows if r.get("status") == "ok"]
         if not vals:
             continue
-        cats = None
+        cats, prows = None, rows
         if not all(isinstance(v, (int, float)) for v in vals):
             cats = list(dict.fromkeys(str(v) for v in vals))
-            rows = [{**r, par: cats.index(str(r[par]))} if str(r.get(par)) in cats else r for r in rows]
+            prows = [{**r, par: cats.index(str(r[par]))} if str(r.get(par)) in cats else r for r in rows]
         mets = [m for m in PLOT_METRICS if any(isinstance(r.get(m), (int, float)) for r in rows)]
         if not mets:
             continue
@@ -300,7 +300,7 @@ def plot_study(rows: list[dict], study: Study, outdir: Path) -> None:
         fig, axes = plt.subplots(nrow, ncol, figsize=(10, 2.6 * nrow), squeeze=False)
         for ax, met in zip(axes.flat, mets):
             for design, mk in (("precise", "o-"), ("approximate", "s--")):
-                pts = sorted((r[par], r[met]) for r in rows if r.get("design") == design
+                pts = sorted((r[par], r[met]) for r in prows if r.get("design") == design
                              and isinstance(r.get(met), (int, float)) and isinstance(r.get(par), (int, float)))
                 if pts:
                     ax.plot(*zip(*pts), mk, label=design)

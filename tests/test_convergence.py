@@ -10,7 +10,7 @@ def _summary(scale: float, loaded: int, z: int = 8) -> dict:
     f = np.ones(z)
     f[loaded] = f[loaded + z // 2] = 5.0
     s1 = [(100.0 + 10 * (k % (z // 2))) * scale for k in range(z)]
-    return {"model": {"mesh_stats": {"dofs": 1000}}, "timings_s": {"total_s": 1.0},
+    return {"model": {"mesh_stats": {"dofs": 1000}, "face_width_mm": 10.0}, "timings_s": {"total_s": 1.0},
             "steps": {"load": {"metrics": {"torsional_stiffness_nm_per_arcmin": 30.0 * scale, "detail": {
                 "fs_max_von_mises": {"von_mises_MPa": 500.0 * scale},
                 "root_fillet": {"max_principal_MPa": s1, "von_mises_MPa": [0.9 * v for v in s1]},
