@@ -221,6 +221,8 @@ def test_contact_patch_refinement(case, tmp_path):
         d = np.hypot(md[0] - c[0], md[1] - c[1])
         return L[d < rad - h] if near else L[d > 1.0]
 
+    # gmsh's 1D edges follow the size field to within ~±20 % (the same allowance as the level sizes'
+    # 1.05–1.3 checks above give for the sampled Distance fields): hence the 0.8 and 1.2 factors
     inside = flank_lengths(m1, True)
     assert inside.size >= 2 * (rad - h) / h * 0.8 and inside.max() <= 1.2 * h   # ≈ h inside the ball
     assert flank_lengths(m0, True).min() > 5 * h                                 # it was coarse there
