@@ -221,10 +221,10 @@ def test_contact_patch_refinement(case, tmp_path):
         d = np.hypot(md[0] - c[0], md[1] - c[1])
         return L[d < rad - h] if near else L[d > 1.0]
 
-    # gmsh's 1D edges follow the size field to within ~±20 % (the same allowance as the level sizes'
-    # 1.05–1.3 checks above give for the sampled Distance fields): hence the 0.8 and 1.2 factors
+    # measured: 13 edges of 0.997–0.998 h where 2(rad − h)/h = 13; the 5 % allowance is gmsh rounding
+    # the edge count of a curve to an integer (the same 1.05 as test_refined_where_engaged)
     inside = flank_lengths(m1, True)
-    assert inside.size >= 2 * (rad - h) / h * 0.8 and inside.max() <= 1.2 * h   # ≈ h inside the ball
+    assert inside.size >= 0.95 * 2 * (rad - h) / h and inside.max() <= 1.05 * h   # ≈ h inside the ball
     assert flank_lengths(m0, True).min() > 5 * h                                 # it was coarse there
     far0, far1 = np.sort(flank_lengths(m0, False)), np.sort(flank_lengths(m1, False))
     assert far0.size == far1.size and np.allclose(far0, far1, rtol=1e-6)         # nothing else moved
