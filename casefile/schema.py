@@ -71,6 +71,8 @@ class DCA:
     rho_f: float = _f(float, "must be > 0 (concave arc radius, mm)", _pos)
     root_fillet: float | str = _f(float, "must be > 0 (FS root fillet radius, mm; meshing only)",
                                   _pos, default="0.3*m")
+    tip_round: float = _f(float, "must be >= 0 (FS tip edge radius, mm; meshing only; 0: the sharp tip corner "
+                          "of the spec's profile)", _nonneg, default=0.0)
 
 
 @dataclass(frozen=True)
@@ -183,6 +185,12 @@ class Mesh:
                       default=0.0)
     sag_um: float = _f(float, "must be >= 0 (largest chord sagitta on any arc, µm; 0: from level)",
                        _size, default=0.0)
+    h_patch: float = _f(float, "must be >= 0 (element size in the tip-contact patches, mm; 0: from level)",
+                        _size, default=0.0)
+    patch_radius: float = _f(float, "must be >= 0 (radius of the tip-contact patches, mm; 0: no patches)",
+                             _nonneg, default=0.03)
+    patch_gap_um: float = _f(float, "must be > 0 (an FS tip this close to the CS at assembly, µm, gets a "
+                             "contact patch)", _pos, default=30.0)
     cs_outer_radius: float = _f(float, "must be > 0 (outer radius of the circular spline, mm)", _pos,
                                 default=32.0)
     interference_tol_um: float = _f(float, "must be > 0 (largest FS–CS overlap at assembly accepted, µm)",

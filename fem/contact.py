@@ -186,10 +186,17 @@ class ContactPair:
         if k == 1:
             dist, idx = dist[:, None], idx[:, None]
         npts = xf.shape[1]
+        # only the points with a master facet in reach are projected (a third of the flank points
+        # of dca160: the rest face open tooth spaces)
+        rows = np.flatnonzero(np.isfinite(dist).any(axis=1))
+        g_out, n_out = np.zeros(npts), -np.repeat(self.slave.normal, self.nq, axis=1)
+        found_out, m_out, xi_out = np.zeros(npts, bool), -np.ones(npts, np.int64), np.zeros(npts)
+        if rows.size == 0:
+            return g_out, n_out, found_out, m_out, xi_out
+        dist, idx, xs = dist[rows], idx[rows], xf[:, rows, None]
         valid = np.isfinite(dist)
         idc = np.where(valid, idx, 0)
-        P = xm[:, :, idc]  # (2, 3, npts, k)
-        xs = xf[:, :, None]
+        P = xm[:, :, idc]  # (2, 3, nr, k)
         xi = np.full(idc.shape, 0.5)
         d2N = np.array([4.0, 4.0, -8.0])
         for _ in range(8):
@@ -212,16 +219,20 @@ class ContactPair:
         r = xs - xm_
         d = np.linalg.norm(r, axis=0)
         # slave normal (reference, rotated little): opposition test
-        ns = np.repeat(self.slave.normal[:, :, None], self.nq, axis=2).reshape(2, -1)
+        ns = np.repeat(self.slave.normal[:, :, None], self.nq, axis=2).reshape(2, -1)[:, rows]
         opp = np.sum(ns[:, :, None] * nm, axis=0) < -self.min_opposition
         ok = valid & opp & (d <= self.search_radius)
         dd = np.where(ok, d, np.inf)
         j = np.argmin(dd, axis=1)
-        ar = np.arange(npts)
+        ar = np.arange(rows.size)
         found = np.isfinite(dd[ar, j])
         n = nm[:, ar, j]
-        g = np.sum(r[:, ar, j] * n, axis=0)
-        return g, n, found, np.where(found, idc[ar, j], -1), xi[ar, j]
+        found_out[rows] = found
+        n_out[:, rows[found]] = n[:, found]
+        g_out[rows] = np.sum(r[:, ar, j] * n, axis=0)
+        m_out[rows] = np.where(found, idc[ar, j], -1)
+        xi_out[rows] = xi[ar, j]
+        return g_out, n_out, found_out, m_out, xi_out
 
     # ------------------------------------------------------------------ algebra
     def forces_and_tangent(self, st: ContactState) -> tuple[np.ndarray, sparse.csr_matrix]:

@@ -37,6 +37,7 @@ from .constraints import ConstraintBuilder, mean_motion_rows
 from .contact import ContactPair
 from .material import Material
 from .model import Model, load_msh
+from .hertz import e_star_plane_stress, line_contact
 from .recovery import nodal_stress, principal, von_mises
 from .rigid import CamContour
 from .solver import Problem, Settings, Step
@@ -217,6 +218,7 @@ class GearFEA:
             "cam_torque_on_fs_Nmm": self.cam.torque(st_cam),
             "cam_contact_arc_deg": float(self._cam_arc(st_cam)),
             "excluded_at_insertion": self.excluded_at_insertion,
+            **self._tip_hertz(force),
         }
         out["tip_clearance_minor_axis"] = self.tip_clearance(u)
         th = float(pr.q[self.theta_col])
@@ -236,6 +238,23 @@ class GearFEA:
         fields = {"U": U, "S": S, "vm": vm, "s1": s1, "s2": s2, "pressure": pn,
                   "flank_state": st_fl, "cam_state": st_cam}
         return out, fields
+
+    def _tip_hertz(self, force: np.ndarray) -> dict:
+        """Hertz line contact of each pair's force on the FS tip round (plane stress, CS flank
+        curvature ignored: an upper bound by ≤ 4 %, see :mod:`fem.hertz`). The loaded flanks touch
+        at the tips, in a patch ~2b wide that the mesh does not resolve (``pair_contact_facets``):
+        p0 is then the converged peak pressure, and the FS von Mises maximum there, that the FE
+        values approach under refinement. Empty without a tip round (a sharp tip: singular)."""
+        f, rt = self.case.fea, self.case.dca.tip_round
+        if rt <= 0:
+            return {}
+        e_cs = f.E_cs if f.cs_model == "elastic" else math.inf
+        es = e_star_plane_stress(f.E_fs, e_cs)
+        bp = [line_contact(F / f.face_width, rt, es) for F in force]
+        return {"pair_tip_hertz_p0_MPa": [p for _, p in bp],
+                "pair_tip_hertz_half_width_um": [1e3 * b for b, _ in bp],
+                "tip_hertz_p0_max_MPa": float(max(p for _, p in bp)),
+                "tip_round_mm": rt}
 
     def _cam_arc(self, st) -> float:
         """Angular extent (deg) of the bore in contact with the cam (pressure > 1 % of its peak)."""

@@ -93,6 +93,7 @@ class Problem:
     q_springs: dict = field(default_factory=dict)  # weak springs on q columns (e.g. θ_cs), N·mm/rad
     full_step_if_residual_drops: bool = False
     label: str = ""  # shown in the per-increment progress lines
+    reuse_states: bool = True  # reuse the contact states of an unchanged u and pair state (see states)
     stats: dict = field(default_factory=lambda: {"newton_iterations": 0,
                                                    "solve_time_s": 0.0, "contact_time_s": 0.0})
 
@@ -119,6 +120,7 @@ class Problem:
         self.lin = ReusedFactorSolver(n_border=len(self.dofmap.extra) + nc, n_mult=nc)
         self._A0 = None           # the saddle matrix without contact (rebuilt when a q spring changes)
         self._factored_active = None  # active contact nodes of the tangent last factorised
+        self._last_states = None      # (u, pair key, states) of the last contact evaluation
 
     def set_q_spring(self, idx: int, k: float) -> None:
         """Set the spring on q column ``idx`` (e.g. hold θ_cs stiffly during assembly)."""
@@ -143,10 +145,30 @@ class Problem:
         for p, (lam, eps, cand, en) in zip(self.pairs, snap[3]):
             p.lam, p.eps, p.candidate, p.enabled = lam.copy(), eps.copy(), cand.copy(), en
 
+    def _pair_key(self) -> list:
+        return [(p.lam, p.eps, p.candidate, p.enabled, p.master) for p in self.pairs]
+
+    def _same_key(self, key: list) -> bool:
+        return all(a[3] == b[3] and a[4] is b[4] and all(np.array_equal(x, y) for x, y in zip(a[:3], b[:3]))
+                   for a, b in zip(key, self._pair_key()))
+
     def states(self, u):
+        """Contact states of every pair at ``u``. A Newton iteration evaluates the contacts at the
+        point the previous line search accepted, which it has just evaluated: when u and every
+        pair's multipliers, penalties, candidates, switch and master are unchanged the states are
+        reused (``ContactPair.evaluate`` is a pure function of those), saving one of the ~3 contact
+        evaluations per iteration; results are bit-identical (``test_fem_contact.py``)."""
+        if self.reuse_states and self._last_states is not None:
+            u0, key, st = self._last_states
+            if np.array_equal(u, u0) and self._same_key(key):
+                self.stats["contact_reused"] = self.stats.get("contact_reused", 0) + 1
+                return st
         t0 = time.perf_counter()
         st = [p.evaluate(u) for p in self.pairs]
         self.stats["contact_time_s"] += time.perf_counter() - t0
+        if self.reuse_states:
+            self._last_states = (u.copy(), [(a.copy(), b.copy(), c.copy(), d, m) for a, b, c, d, m in
+                                            self._pair_key()], st)
         return st
 
     def residual(self, q, mu, f_ext, with_tangent=False):
@@ -234,7 +256,9 @@ class Problem:
             for idx, cap in self.step_caps.items():  # e.g. the CS ring rotation: |Δθ| ≤ cap per iteration
                 if abs(dq[idx]) > cap:
                     dq = dq * (cap / abs(dq[idx]))
-            alpha = self._line_search(dq, mu_new, f_ext, s.line_search)
+            # R is linear in μ: the line search's R(q, μ_new) at α = 0 needs no new contact evaluation
+            R0 = R + self.cscale * (self.Cq.T @ (mu_new - self.mu))
+            alpha = self._line_search(dq, mu_new, f_ext, s.line_search, R0)
             rec.setdefault("alphas", []).append(alpha)
             self.q = self.q + alpha * dq
             self.mu = mu_new
@@ -242,7 +266,7 @@ class Problem:
         rec["reason"] = f"Newton did not converge in {s.max_newton} iterations"
         return False
 
-    def _line_search(self, dq, mu, f_ext, maxit: int) -> float:
+    def _line_search(self, dq, mu, f_ext, maxit: int, R0: np.ndarray | None = None) -> float:
         """Step length α ∈ (0, 1] where the directional derivative of the energy, s(α) = R(q + α·dq)·dq,
         changes sign (Illinois regula falsi), α = 1 if the full step is still descending.
 
@@ -255,7 +279,8 @@ class Problem:
             R, _, _, _, _ = self.residual(self.q + a * dq, mu, f_ext)
             return float(R @ dq)
 
-        s0, s1 = slope(0.0), slope(1.0)
+        s0 = float(R0 @ dq) if R0 is not None else slope(0.0)
+        s1 = slope(1.0)
         if s0 >= 0 or s1 <= 0:
             return 1.0
         if self.full_step_if_residual_drops:

@@ -26,6 +26,7 @@ from .fs_geometry import FSTooth, fs_tooth
 from .interference import assembly_poses, check_interference
 from .loader import load
 from .model import build_and_mesh
+from .patches import tip_contact_patches
 from .sizes import MeshSizes, sizes_for
 
 
@@ -114,10 +115,12 @@ def mesh_design(case: Case, tooth_space, out_dir: str | Path, method: str = "", 
     sizes: MeshSizes = sizes_for(case, fs.root_fillet.length, level)
     engaged = engaged_predicate(case)
     fs_ring, cs_ring = fs.ring(), cs.ring()
+    tips = tip_contact_patches(case, fs, cs, sizes)
+    balls = {b: tips[b] + list((patches or {}).get(b, ())) for b in ("fs", "cs")}
     t1 = time.perf_counter()
     with atomic_path(out_dir / "model.msh") as tmp:
         built = build_and_mesh(str(tmp), fs_ring, fs.r_bore, cs_ring, cs.outer_radius,
-                               cam_points(case, sizes.sag), sizes, engaged, patches)
+                               cam_points(case, sizes.sag), sizes, engaged, balls)
         t2 = time.perf_counter()
         mesh, _ = load(tmp)
         summary = summarize(case, mesh, fs, cs, sizes)
@@ -150,6 +153,8 @@ def mesh_design(case: Case, tooth_space, out_dir: str | Path, method: str = "", 
     summary["timings_s"] = {"checks": t1 - t0, "gmsh": t2 - t1, "statistics": t3 - t2, "pictures": t4 - t3,
                             "total": t4 - t0}
     summary["method"] = method
+    summary["tip_contact_patches"] = {"count": len(tips["cs"]), "radius_mm": case.mesh.patch_radius,
+                                      "size_mm": sizes.h_patch, "gap_um": case.mesh.patch_gap_um}
     if patches:
         summary["contact_patches"] = {k: len(v) for k, v in patches.items()}
     summary["provenance"] = provenance(case)

@@ -92,26 +92,42 @@ def signed_area(pieces) -> float:
     return total
 
 
-def distance_to_piece(pc: Piece, xy: np.ndarray) -> np.ndarray:
-    """Euclidean distance from points (..., 2) to the piece (segment or arc), exact (mm)."""
+def closest_on_piece(pc: Piece, xy: np.ndarray) -> np.ndarray:
+    """The point of the piece (segment or arc) nearest to each of the points (..., 2), exact (mm)."""
     xy = np.asarray(xy, dtype=float)
     if isinstance(pc, Line):
         p0, p1 = np.asarray(pc.p0), np.asarray(pc.p1)
         d = p1 - p0
         s = np.clip(((xy - p0) @ d) / (d @ d), 0.0, 1.0)
-        return np.linalg.norm(xy - (p0 + s[..., None] * d), axis=-1)
+        return p0 + s[..., None] * d
     c = np.asarray(pc.center)
     v = xy - c
-    rr = np.linalg.norm(v, axis=-1)
     th = np.arctan2(v[..., 1], v[..., 0])
     lo, hi = min(pc.theta0, pc.theta1), max(pc.theta0, pc.theta1)
     # angle of each point relative to the arc start, wrapped into [lo, lo + 2π)
-    rel = (th - lo) % (2 * np.pi)
-    inside = rel <= (hi - lo)
-    d_arc = np.abs(rr - pc.radius)
-    d_end = np.minimum(np.linalg.norm(xy - np.asarray(pc.p0), axis=-1),
-                       np.linalg.norm(xy - np.asarray(pc.p1), axis=-1))
-    return np.where(inside, d_arc, d_end)
+    inside = (th - lo) % (2 * np.pi) <= (hi - lo)
+    on_arc = c + pc.radius * np.stack([np.cos(th), np.sin(th)], -1)
+    e0, e1 = np.asarray(pc.p0), np.asarray(pc.p1)
+    end = np.where((np.linalg.norm(xy - e0, axis=-1) <= np.linalg.norm(xy - e1, axis=-1))[..., None], e0, e1)
+    return np.where(inside[..., None], on_arc, end)
+
+
+def distance_to_piece(pc: Piece, xy: np.ndarray) -> np.ndarray:
+    """Euclidean distance from points (..., 2) to the piece (segment or arc), exact (mm)."""
+    xy = np.asarray(xy, dtype=float)
+    return np.linalg.norm(xy - closest_on_piece(pc, xy), axis=-1)
+
+
+def closest_on_chain(pieces, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The nearest point of a chain to each point (..., 2) and its distance (mm)."""
+    xy = np.asarray(xy, dtype=float)
+    best, dist = np.zeros_like(xy), np.full(xy.shape[:-1], np.inf)
+    for pc in pieces:
+        q = closest_on_piece(pc, xy)
+        d = np.linalg.norm(xy - q, axis=-1)
+        better = d < dist
+        best, dist = np.where(better[..., None], q, best), np.where(better, d, dist)
+    return best, dist
 
 
 def distance_to_chain(pieces, xy: np.ndarray) -> np.ndarray:

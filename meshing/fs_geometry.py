@@ -10,6 +10,12 @@ Construction of tooth 0 (right half; the left half is its mirror x → −x):
   T' where each convex flank arc meets that circle (circle–circle intersection;
   the DCA tip line y = y_tip touches the tip circle only on the axis, so the corner
   lies a little below the line and the convex arc is trimmed there);
+- optional tip round of radius r_t (``dca.tip_round`` > 0) in place of that corner, tangent
+  internally to the convex arc (centre at distance ρa − r_t from Ca) and to the tip circle
+  (centre at distance R_t − r_t from the origin); the tip arc and the convex arc then end
+  at its tangent points T_t and T_a. A sharp corner against a CS flank is an edge contact
+  whose pressure and stress are singular (they grow without bound as the mesh is refined);
+  the round makes that contact a Hertzian one with a finite, mesh-convergent peak;
 - convex arc T → A, line A → F, concave arc F → T_f (DCAFlank pieces);
 - root fillet of radius r_f (``dca.root_fillet``) tangent to the concave arc
   (internally: centre at distance ρf − r_f from Cf) and to the root circle
@@ -30,7 +36,7 @@ from casefile import Case, CaseError
 from conjugate.curves import Arc, Line
 from conjugate.dca import DCAFlank
 
-from .chain import (Labelled, arc_between, circle_intersections, mirror_piece, polar_angle,
+from .chain import (Labelled, arc_between, circle_intersections, fillet_between, mirror_piece, polar_angle,
                     reverse_piece, rotate_piece, signed_area)
 
 
@@ -48,16 +54,25 @@ class FSTooth:
     line: Line           # A → F
     concave: Arc         # F → T_f
     root_fillet: Arc     # T_f → T_r
-    tip_half_angle: float    # polar angle of T (rad)
+    tip_half_angle: float    # polar angle of T, or of T_t with a tip round (rad)
     root_half_angle: float   # polar angle of T_r (rad)
+    tip_round: Arc | None = None   # right tip round T_t → T_a (None: sharp corner T)
 
     # ------------------------------------------------------------ pieces
     def right(self) -> tuple:
-        return (self.convex, self.line, self.concave, self.root_fillet)
+        """The right flank from the tip circle down to the root circle, tip end first."""
+        flank = (self.convex, self.line, self.concave, self.root_fillet)
+        return flank if self.tip_round is None else (self.tip_round,) + flank
+
+    def roles(self) -> tuple:
+        """Roles of :meth:`right`'s pieces (without the side prefix)."""
+        r = ("convex", "line", "concave", "fillet")
+        return r if self.tip_round is None else ("tip_round",) + r
 
     def tip(self) -> Arc:
-        """Tip arc from the left corner T' to the right corner T (increasing polar angle)."""
-        return arc_between((0.0, 0.0), self.r_tip, mirror_piece(self.convex).p0, self.convex.p0)
+        """Tip arc from the left corner T' (or T_t') to the right one (increasing polar angle)."""
+        t = self.right()[0].p0
+        return arc_between((0.0, 0.0), self.r_tip, (-t[0], t[1]), t)
 
     def root(self) -> Arc:
         """Root-circle arc from T_r of tooth 0 to the left T_r' of tooth 1."""
@@ -68,7 +83,7 @@ class FSTooth:
     def pitch(self) -> list[tuple]:
         """Tooth 0 plus the following root arc, in increasing polar angle, as (piece, group, role)."""
         left = [reverse_piece(mirror_piece(p)) for p in self.right()][::-1]
-        roles = ("fillet", "concave", "line", "convex")
+        roles = self.roles()[::-1]
         out = [(p, "fs_root_fillets" if r == "fillet" else "fs_flanks", "left_" + r)
                for p, r in zip(left, roles)]
         out.append((self.tip(), "fs_tips", "tip"))
@@ -140,6 +155,9 @@ def fs_tooth(case: Case, source: str = "") -> FSTooth:
     if tip_half <= 0:
         raise CaseError("dca.sp", case.dca.sp, "the tooth must have positive thickness on the tip "
                         f"circle (half-angle {math.degrees(tip_half):.4f}°)", source)
+    rt, round_arc = case.dca.tip_round, None
+    if rt > 0:
+        th_T, tip_half, round_arc = _tip_round(ca, fl, r_tip, rt, T, source)
     convex = Arc((float(ca[0]), float(ca[1])), fl.rho_a, th_T, fl.delta)
     line = Line(tuple(A), tuple(F))
 
@@ -178,7 +196,36 @@ def fs_tooth(case: Case, source: str = "") -> FSTooth:
                         f"fillet that fits this tooth is {max_root_fillet(case):.4f} mm", source)
     return FSTooth(zf=zf, r_m=r_m, r_bore=r_bore, r_root=r_root, r_tip=r_tip, fillet=rf, convex=convex,
                    line=line, concave=concave, root_fillet=fillet, tip_half_angle=tip_half,
-                   root_half_angle=root_half)
+                   root_half_angle=root_half, tip_round=round_arc)
+
+
+def _tip_round(ca: np.ndarray, fl: DCAFlank, r_tip: float, rt: float, T: np.ndarray,
+               source: str) -> tuple[float, float, Arc]:
+    """The right tip round of radius ``rt`` (mm) replacing the corner T (global frame).
+
+    Returns the normal angle of its tangent point T_a on the convex circle (rad, the new start
+    of the convex arc), the polar angle of its tangent point T_t on the tip circle (rad, the new
+    tip half-angle) and the round itself, T_t → T_a.
+    """
+    key = "dca.tip_round"
+    if rt >= fl.rho_a:
+        raise CaseError(key, rt, f"the tip round must be smaller than the convex arc radius rho_a = {fl.rho_a} mm",
+                        source)
+    sol = fillet_between(ca, fl.rho_a, -1, (0.0, 0.0), r_tip, -1, rt, near=T)
+    if sol is None:
+        raise CaseError(key, rt, "no circle of this radius is tangent to both the convex arc and the tip circle",
+                        source)
+    c, Ta, Tt = sol
+    th_a = _angle_on(ca, Ta)
+    if not (fl.delta < th_a < _angle_on(ca, T)):
+        raise CaseError(key, rt, "the tip round does not fit on the convex arc: its tangent point (normal angle "
+                        f"{math.degrees(th_a):.3f}°) must lie above A ({math.degrees(fl.delta):.3f}°); the largest "
+                        "round is about where it reaches A", source)
+    tip_half = float(polar_angle(Tt))
+    if tip_half <= 0:
+        raise CaseError(key, rt, "the tip rounds of the two flanks overlap: the tip circle keeps no flat "
+                        f"(tangent point at polar angle {math.degrees(tip_half):.4f}°)", source)
+    return th_a, tip_half, arc_between(c, rt, Tt, Ta)
 
 
 def max_root_fillet(case: Case) -> float:

@@ -5,9 +5,9 @@ from pathlib import Path
 
 from casefile import Case, case_to_dict
 
-# the case sections the CS profile depends on (the mesh keys and dca.root_fillet do not change it)
+# the case sections the CS profile depends on (the mesh keys, dca.root_fillet and dca.tip_round do not change it)
 PROFILE_SECTIONS = ("gear", "dca", "conjugate", "cs_profile")
-IGNORED = {"dca": ("root_fillet",)}
+IGNORED = {"dca": ("root_fillet", "tip_round")}
 
 
 def load_tooth_space(path: str | Path, case: Case, method: str):

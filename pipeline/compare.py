@@ -46,6 +46,7 @@ ROWS = [
     ("root_stress_max_mpa", "load: max root fillet stress (MPa)"),
     ("loaded_pairs", "load: pairs carrying load"),
     ("peak_pressure_mpa", "load: peak contact pressure (MPa)"),
+    ("tip_hertz_p0_mpa", "load: Hertz peak pressure on the FS tip round (MPa)"),
     ("tip_clearance_min_um", "tip clearance near the minor axis (µm)"),
     ("theta_cs_deg", "CS rotation θ_cs (deg)"),
     ("torsional_stiffness_nm_per_arcmin", "torsional stiffness (N·m/arcmin)"),

@@ -20,6 +20,8 @@ from typing import Any
 
 from casefile.output import write_json, write_text
 
+from fem.hertz import e_star_plane_stress, line_contact
+
 from .metrics import most_loaded_pair, pair_mean
 
 LEVEL_ORDER = ("coarse", "default", "fine")
@@ -41,6 +43,13 @@ def level_row(summary: dict, h_flank_mm: float | None = None) -> dict[str, Any]:
     pk = d["contact"]["pair_peak_pressure_MPa"]
     k, kk = most_loaded_pair(f)
     bw = summary["model"]["face_width_mm"]
+    case = summary.get("case", {})
+    rt = case.get("dca", {}).get("tip_round", 0.0)
+    fea = case.get("fea", {})
+    hertz = None
+    if rt and fea:
+        e_cs = fea["E_cs"] if fea.get("cs_model", "elastic") == "elastic" else math.inf
+        hertz = line_contact(max(f) / bw, rt, e_star_plane_stress(fea["E_fs"], e_cs))
     return {"dofs": summary["model"]["mesh_stats"]["dofs"],
             "h_flank_um": 1e3 * h_flank_mm if h_flank_mm else None,
             "fs_vm_max_mpa": d["fs_max_von_mises"]["von_mises_MPa"],
@@ -52,6 +61,8 @@ def level_row(summary: dict, h_flank_mm: float | None = None) -> dict[str, Any]:
             "peak_pressure_mpa": max(pk),
             "most_loaded_half_width_um": hertz_half_width_um(f[kk], pk[kk], bw),
             "most_loaded_contact_facets": (d["contact"].get("pair_contact_facets") or [None] * len(f))[kk],
+            "tip_hertz_p0_mpa": hertz[1] if hertz else None,
+            "tip_hertz_half_width_um": 1e3 * hertz[0] if hertz else None,
             "loaded_pairs": d["contact"]["loaded_pairs"],
             "stiffness_nm_per_arcmin": summary["steps"]["load"]["metrics"]["torsional_stiffness_nm_per_arcmin"],
             "_root_s1": s1,
@@ -106,6 +117,8 @@ TABLE_ROWS = (
     ("peak_pressure_mpa", "peak flank pressure (MPa)", "{:.1f}"),
     ("most_loaded_half_width_um", "Hertz half-width of the most loaded pair (µm)", "{:.1f}"),
     ("most_loaded_contact_facets", "slave facets in contact, most loaded pair", "{}"),
+    ("tip_hertz_p0_mpa", "Hertz p0 of the largest pair force on the tip round (MPa)", "{:.0f}"),
+    ("tip_hertz_half_width_um", "  its Hertz half-width (µm)", "{:.2f}"),
     ("loaded_pairs", "loaded pairs", "{}"),
     ("stiffness_nm_per_arcmin", "torsional stiffness (N·m/arcmin)", "{:.2f}"),
     ("seconds", "FEA wall time (s)", "{:.0f}"),

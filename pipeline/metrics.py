@@ -115,6 +115,7 @@ def fea_metrics(d: dict) -> dict[str, Any]:
             out.update(_most_loaded(m.get("detail", {})))
             out["loaded_pairs"] = _get(m, "loaded_pairs")
             out["peak_pressure_mpa"] = _get(m, "peak_pressure_max")
+            out["tip_hertz_p0_mpa"] = _get(m, "tip_hertz_p0_max")
             out["theta_cs_deg"] = _get(m, "theta_cs_deg")
             out["torsional_stiffness_nm_per_arcmin"] = _get(m, "torsional_stiffness_nm_per_arcmin")
             out["tip_clearance_min_um"] = _get(m, "tip_clearance_min_um")
@@ -125,7 +126,7 @@ def fea_metrics(d: dict) -> dict[str, Any]:
 
 FEA_KEYS = ("assembly_fs_vm_max_mpa", "assembly_cs_vm_max_mpa", "load_fs_vm_max_mpa", "load_cs_vm_max_mpa",
             "root_stress_max_mpa", "most_loaded_tooth", "most_loaded_root_stress_mpa", "most_loaded_share",
-            "loaded_pairs", "peak_pressure_mpa", "theta_cs_deg",
+            "loaded_pairs", "peak_pressure_mpa", "tip_hertz_p0_mpa", "theta_cs_deg",
             "torsional_stiffness_nm_per_arcmin", "tip_clearance_min_um", "torque_balance_rel",
             "max_penetration_um")
 

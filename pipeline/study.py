@@ -181,7 +181,7 @@ def _client(scheduler: str | None, n_workers: int):
     if scheduler:
         return Client(scheduler), None
     cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                           dashboard_address=None, memory_limit="8GiB",
+                           dashboard_address=None, memory_limit="auto",
                            env={"OMP_NUM_THREADS": "1", "PYTHONHASHSEED": "0"})
     return Client(cluster), cluster
 

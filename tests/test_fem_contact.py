@@ -1,10 +1,14 @@
 """Contact against closed-form solutions: Hertz line contact and a two-ring shrink fit."""
+import math
+
 import numpy as np
 
 from fem import elasticity, meshes
 from fem.constraints import ConstraintBuilder, mean_motion_rows
 from fem.contact import ContactPair
+from fem.hertz import e_star_plane_stress, line_contact
 from fem.material import Material
+from fem.recovery import nodal_stress, von_mises
 from fem.rigid import RigidPlane
 from fem.solver import Problem, Settings, Step
 from fem.surface import Surface
@@ -17,7 +21,11 @@ def test_hertz_cylinder_on_rigid_flat_plane_stress():
 
     With the measured load P (N/mm): a = √(4PR/(πE*)), p0 = 2P/(πa), p(x) = p0√(1 − x²/a²).
     Tolerances: peak pressure and half-width 3 %, distribution 5 % pointwise over |x| ≤ 0.8a;
-    penetration at convergence ≤ 0.05 µm (augmented Lagrangian)."""
+    penetration at convergence ≤ 0.05 µm (augmented Lagrangian). Plane stress has no out-of-plane
+    stress, so McEwen's subsurface field gives max von Mises = p0 at the surface centre (σx = σz =
+    −p0 there; plane strain would give 0.557·p0 at 0.70a deep): the recovered nodal von Mises
+    maximum is p0 within 5 % (L2 projection of a P1 stress on a contact 10 elements wide), at
+    less than 0.2a depth — the reason the FS maximum of a loaded tooth tip is its peak pressure."""
     R = 10.0
     m = meshes.half_disc(R, 1.0, 0.02, 0.8)
     K = elasticity.stiffness(m, {"disc": Material(E, NU)}, 1.0)
@@ -45,6 +53,12 @@ def test_hertz_cylinder_on_rigid_flat_plane_stress():
     assert np.abs(p[c] / ph - 1).max() < 0.05
     # the vertical force balances the reaction on the prescribed top
     assert abs(pair.force_vector(st)[1] - P) < 1e-9 * P
+    b_h, p0_h = line_contact(P, R, e_star_plane_stress(E, math.inf))   # fem/hertz.py, the same closed form
+    assert abs(b_h / a - 1) < 1e-12 and abs(p0_h / p0 - 1) < 1e-12 and abs(p.max() / p0_h - 1) < 0.03
+    vm = von_mises(nodal_stress(m, {"disc": Material(E, NU)}, pr.u()))
+    X = m.node_coords()
+    i = int(np.argmax(vm))
+    assert abs(vm[i] / p0 - 1) < 0.05 and X[1, i] < 0.2 * a, (vm[i] / p0, X[:, i] / a)
 
 
 def test_shrink_fit_two_rings_deformable_master():
@@ -91,3 +105,26 @@ def test_insertion_rule_excludes_nodes_that_start_inside():
     st = pair.evaluate(u0)
     assert np.allclose(st.gn, -d, rtol=1e-6)      # curved facets: the gap is the exact −δ
     assert np.all(st.pn > 0)
+
+
+def test_reused_contact_states_give_identical_results():
+    """Problem.reuse_states (the contact states of the point the line search accepted are reused by
+    the next Newton iteration) changes no number: Hertz problem solved both ways, bit-identical
+    displacements and multipliers, and with fewer contact evaluations."""
+    out = []
+    for reuse in (False, True):
+        m = meshes.half_disc(10.0, 2.0, 0.1, 0.8)
+        K = elasticity.stiffness(m, {"disc": Material(E, NU)}, 1.0)
+        top = m.node_dofs(m.facet_nodes("disc_top"))
+        cb = ConstraintBuilder(m.ndof)
+        cb.prescribe(top[1], -0.04)
+        cb.prescribe(top[0], 0.0)
+        dm = cb.build()
+        pair = ContactPair("hertz", Surface.from_model(m, "disc_arc"), RigidPlane((0, 0), (0, 1)), 1.0, m.ndof,
+                           eps=10 * E / 0.1)
+        pr = Problem(K, dm, [pair], Settings(max_penetration=0.05e-3), reuse_states=reuse)
+        pr.run_step(Step("load", 2, apply=lambda t: np.zeros(dm.nq), u_D_scale=lambda t: t))
+        out.append((pr.q.copy(), pair.lam.copy(), pr.stats.get("contact_reused", 0)))
+    (q0, l0, n0), (q1, l1, n1) = out
+    assert np.array_equal(q0, q1) and np.array_equal(l0, l1)
+    assert n0 == 0 and n1 > 0

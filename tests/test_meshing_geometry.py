@@ -69,30 +69,71 @@ def test_fillet_is_tangent_to_concave_arc_and_root_circle(case):
     assert abs(np.linalg.norm(np.array(t.root_fillet.p0) - cf) - rho) < 1e-12      # starts on the concave circle
 
 
-def test_outline_is_g1_except_at_tip_corners(case):
-    """Unit tangents continuous (1e-9 rad) at every joint except the tip corners (a real corner)."""
-    pieces = [p for p, _, _ in fs_tooth(case).pitch()]
-    roles = [r for _, _, r in fs_tooth(case).pitch()]
-    n = len(pieces)
-    for i in range(n):
-        a, b = pieces[i], pieces[(i + 1) % n] if i + 1 < n else None
-        if b is None:
-            continue
-        ta, tb = _tangent(a, True), _tangent(b, False)
+@pytest.mark.parametrize("tip_round", [0.0, 0.03])
+def test_outline_is_g1_except_at_tip_corners(tip_round):
+    """Unit tangents continuous (1e-9 rad) at every joint except the sharp tip corners (a real
+    corner); with a tip round every joint is G1."""
+    t = fs_tooth(_with("dca", tip_round=tip_round))
+    pieces = [p for p, _, _ in t.pitch()]
+    roles = [r for _, _, r in t.pitch()]
+    for i in range(len(pieces) - 1):
+        ta, tb = _tangent(pieces[i], True), _tangent(pieces[i + 1], False)
         kink = abs(math.atan2(ta[0] * tb[1] - ta[1] * tb[0], ta @ tb))
-        if "tip" in (roles[i], roles[i + 1]):
+        if tip_round == 0 and "tip" in (roles[i], roles[i + 1]):
             assert kink > 1e-3          # the tip corner stays a corner
         else:
             assert kink < 1e-9, (roles[i], roles[i + 1], kink)
 
 
-def test_tip_corner_on_tip_circle_and_flank(case):
-    t = fs_tooth(case)
+def test_tip_corner_on_tip_circle_and_flank():
+    t = fs_tooth(_with("dca", tip_round=0.0))
+    assert t.tip_round is None
     T = np.array(t.convex.p0)
     assert abs(np.linalg.norm(T) - t.r_tip) < 1e-12
     assert abs(np.linalg.norm(T - np.array(t.convex.center)) - t.convex.radius) < 1e-12
     # the S1 corner of DCAFlank (on the line y = y_tip) lies just above the tip circle: the arc is trimmed
-    assert T[1] < t.r_tip and 0 < t.tip_half_angle < math.pi / case.gear.zf
+    assert T[1] < t.r_tip and 0 < t.tip_half_angle < math.pi / t.zf
+
+
+@pytest.mark.parametrize("rt", [0.005, 0.03, 0.1])
+def test_tip_round_is_tangent_to_convex_arc_and_tip_circle(rt):
+    """Centre distances |c| = R_t − r_t and |c − Ca| = ρa − r_t (internal tangency), its ends on the
+    tip circle and on the convex circle (1e-12 mm, round-off of the circle intersections). It only
+    removes the corner: outside the disc about the sharp corner T that holds the round, the
+    rounded outline is the sharp one (both flanks' corners); inside it the round stays within the tip circle."""
+    sharp, t = fs_tooth(_with("dca", tip_round=0.0)), fs_tooth(_with("dca", tip_round=rt))
+    r, ca = t.tip_round, np.array(t.convex.center)
+    c = np.array(r.center)
+    assert abs(r.radius - rt) < 1e-15
+    assert abs(np.linalg.norm(c) - (t.r_tip - rt)) < 1e-12
+    assert abs(np.linalg.norm(c - ca) - (t.convex.radius - rt)) < 1e-12
+    assert abs(np.linalg.norm(np.array(r.p0)) - t.r_tip) < 1e-12                    # T_t on the tip circle
+    assert abs(np.linalg.norm(np.array(r.p1) - ca) - t.convex.radius) < 1e-12      # T_a on the convex circle
+    assert np.allclose(r.p1, t.convex.p0, atol=1e-12) and np.allclose(t.tip().p1, r.p0, atol=1e-12)
+    assert 0 < t.tip_half_angle < sharp.tip_half_angle
+    T = np.array(sharp.convex.p0)
+    reach = max(np.linalg.norm(np.array(r.p0) - T), np.linalg.norm(np.array(r.p1) - T))
+    pts = sample_chain(tuple(p for p, _, _ in sharp.pitch()), 0.0005)
+    near = [np.linalg.norm(pts - corner, axis=1) <= reach * (1 + 1e-9) for corner in (T, T * [-1, 1])]
+    far = pts[~(near[0] | near[1])]
+    d = np.min([distance_to_piece(p, far) for p, _, _ in t.pitch()], axis=0)
+    assert d.max() < 1e-12
+    assert np.all(np.linalg.norm(sample_chain((r,), 0.0002), axis=1) <= t.r_tip + 1e-12)
+    # exact (Green) area of the rounded ring against the dense polygon, as for the sharp one
+    ring = [lp.piece for lp in t.ring()]
+    check_closed(ring, 1e-12, "fs")
+    assert abs(_richardson(ring) - math.pi * t.r_bore**2 - t.area()) / t.area() < 1e-8
+    assert t.area() < sharp.area()
+
+
+def test_tip_round_that_does_not_fit_is_caught():
+    with pytest.raises(CaseError, match="smaller than the convex arc radius") as e:
+        fs_tooth(_with("dca", tip_round=0.8))
+    assert e.value.key == "dca.tip_round"
+    with pytest.raises(CaseError, match="dca.tip_round"):
+        fs_tooth(_with("dca", tip_round=0.5))          # passes A or eats the whole tip flat
+    with pytest.raises(CaseError, match="must be >= 0"):
+        _with("dca", tip_round=-0.01)
 
 
 def test_ring_closed_simple_and_area_matches_dense_polygon(case):

@@ -131,8 +131,9 @@ def test_teeth_json(case, default_mesh):
     assert len(teeth["fs"]["teeth"]) == case.gear.zf and len(teeth["cs"]["spaces"]) == case.gear.zc
     t5 = teeth["fs"]["teeth"][5]
     assert t5["angle_deg"] == pytest.approx(360 * 5 / case.gear.zf)
-    assert set(t5["curves"]) == {"left_fillet", "left_concave", "left_line", "left_convex", "tip", "right_convex",
-                                 "right_line", "right_concave", "right_fillet", "root"}
+    assert set(t5["curves"]) == {"left_fillet", "left_concave", "left_line", "left_convex", "left_tip_round", "tip",
+                                 "right_tip_round", "right_convex", "right_line", "right_concave", "right_fillet",
+                                 "root"}                      # dca160 has a tip round
     # the right flank of tooth 5 lies at larger polar angle than its axis (sense: +Y towards +X)
     import meshio
 

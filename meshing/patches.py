@@ -1,0 +1,73 @@
+"""Contact patches known before the FEA: where the FS tooth tips meet the CS at assembly.
+
+Under load the FS flanks touch the CS flanks at the top of the FS flank, on the tip round (or
+the tip corner) — a contact patch a few micrometres wide (``docs/fem.md``, "Mesh
+convergence"), far below the engaged-flank element size. Where it lands is known before
+any FEA: FS tooth k sits at its assembly pose (β_k, p_k) (:func:`meshing.interference.assembly_poses`,
+the WG at φ2 = 0), so the top of each convex flank arc (where the tip round starts), mapped by
+that pose, is where it meets the CS — if it comes close to it. Each tip whose assembled point lies within
+``mesh.patch_gap_um`` of the CS outline gets two gmsh Ball refinements of radius
+``mesh.patch_radius`` and size ``h_patch``: one in the FS about the tip's undeformed
+(meshed) position, one in the CS about the point of its outline nearest to the assembled tip. The elastic motion of the tip
+under load (µm) is far below the patch radius (30 µm by default).
+
+Frames: global gear frame of :mod:`meshing.chain` (mm); the FS is meshed undeformed, the CS
+in place, so the FS patch centres are reference positions and the CS ones assembled.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from casefile import Case
+
+from .chain import closest_on_chain, polar_angle, rot
+from .cs_geometry import CSRing
+from .fs_geometry import FSTooth
+from .interference import assembly_poses
+from .sizes import MeshSizes
+
+
+def tip_points_s1(fs: FSTooth) -> np.ndarray:
+    """(2, 2) right and left tip points, tooth frame S1 (mm): where the convex arc ends at the tip —
+    its tangent point with the tip round, or the sharp corner. The loaded contact's pressure
+    peaks there (the curvature jumps from 1/ρa to 1/r_t; measured on dca160 at r = 25.674 mm, the
+    tangent point's radius)."""
+    q = np.asarray(fs.convex.p0, float) - np.array([0.0, fs.r_m])
+    return np.array([q, q * [-1.0, 1.0]])
+
+
+def tip_gaps(case: Case, fs: FSTooth, cs: CSRing) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per FS tooth and side: the tip point's reference position, the point of the CS outline
+    nearest to its assembled position (zf, 2, 2), and that distance (zf, 2), signed like
+    :func:`meshing.interference.overlap` (> 0 inside the CS material), mm."""
+    import shapely
+
+    from conjugate.curves import sample_chain
+
+    q = tip_points_s1(fs)
+    k = np.arange(fs.zf)
+    ref = np.stack([rot(2 * np.pi * kk / fs.zf, q + [0.0, fs.r_m]) for kk in k])
+    beta, p = assembly_poses(case, fs.zf)
+    c, s = np.cos(beta)[:, None], np.sin(beta)[:, None]
+    g = np.stack([c * q[:, 0] + s * q[:, 1], -s * q[:, 0] + c * q[:, 1]], -1) + p[:, None, :]
+    pitch = 2 * np.pi / cs.zc
+    j = np.rint(polar_angle(g) / pitch)
+    cth, sth = np.cos(-j * pitch), np.sin(-j * pitch)
+    loc = np.stack([cth * g[..., 0] + sth * g[..., 1], -sth * g[..., 0] + cth * g[..., 1]], -1)
+    air = shapely.Polygon(np.vstack([[0.0, 0.0], sample_chain(cs.pieces, 0.001)]))
+    near, d = closest_on_chain(cs.pieces, loc)
+    on_cs = np.stack([cth * near[..., 0] - sth * near[..., 1], sth * near[..., 0] + cth * near[..., 1]], -1)
+    return ref, on_cs, np.where(shapely.contains_xy(air, loc[..., 0], loc[..., 1]), -d, d)
+
+
+def tip_contact_patches(case: Case, fs: FSTooth, cs: CSRing, sizes: MeshSizes) -> dict[str, list[tuple]]:
+    """{"fs": [(x, y, radius, size)], "cs": [...]} (mm) for every FS tip within ``mesh.patch_gap_um``
+    of the CS at assembly; empty lists when ``mesh.patch_radius`` is 0."""
+    radius = case.mesh.patch_radius
+    if radius <= 0 or sizes.h_patch <= 0:
+        return {"fs": [], "cs": []}
+    ref, on_cs, gap = tip_gaps(case, fs, cs)
+    near = np.abs(gap) <= case.mesh.patch_gap_um * 1e-3
+    h = sizes.h_patch
+    return {"fs": [(float(x), float(y), radius, h) for x, y in ref[near]],
+            "cs": [(float(x), float(y), radius, h) for x, y in on_cs[near]]}

@@ -1,0 +1,109 @@
+"""A-priori tip-contact patches (meshing/patches.py): where they go, and what they do to the mesh.
+
+Independent checks: the tip point from the round's own circle; the assembled gap against
+shapely distances to a dense polyline of the CS tooth space (not the analytic per-piece
+distance the module uses); the meshed edge lengths inside the patches against the size asked.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+
+from casefile import load_case
+from conjugate.curves import sample_chain
+from meshing import load
+from meshing.build import mesh_design, prepare
+from meshing.fs_geometry import fs_tooth
+from meshing.chain import polar_angle, rot
+from meshing.interference import assembly_poses
+from meshing.patches import tip_contact_patches, tip_gaps, tip_points_s1
+from meshing.sizes import sizes_for
+
+from cs_fixture import fixture_tooth_space
+
+CASE = Path(__file__).resolve().parent.parent / "cases" / "dca160.toml"
+GAP = 0.03    # fixture CS offset from the FS flank at the major axis (mm): the smallest of 0.01…0.05 that
+#              does not overlap the FS at assembly; its nearest tips come within 10 µm of the CS
+
+
+@pytest.fixture(scope="module")
+def case():
+    return load_case(CASE)
+
+
+@pytest.fixture(scope="module")
+def rings(case):
+    fs, cs, _ = prepare(case, fixture_tooth_space(case, gap=GAP))
+    return fs, cs
+
+
+def test_tip_point_is_where_the_round_meets_the_convex_arc(case, rings):
+    fs, _ = rings
+    assert fs.tip_round is not None                      # dca160 has a tip round
+    q = tip_points_s1(fs) + [0.0, fs.r_m]
+    r, cv = fs.tip_round, fs.convex
+    assert abs(np.linalg.norm(q[0] - r.center) - r.radius) < 1e-12          # on the round
+    assert abs(np.linalg.norm(q[0] - cv.center) - cv.radius) < 1e-12        # and on the convex circle
+    assert np.allclose(q[1], q[0] * [-1, 1])             # the left flank's is its mirror
+    sharp = fs_tooth(dataclasses.replace(case, dca=dataclasses.replace(case.dca, tip_round=0.0)))
+    t = tip_points_s1(sharp)[0] + [0, fs.r_m]
+    assert abs(np.linalg.norm(t) - sharp.r_tip) < 1e-12                     # the corner, on the tip circle
+
+
+def test_gaps_against_dense_polygon_distance(case, rings):
+    """The signed gap of every assembled tip point vs shapely's distance to a 0.2 µm polygon of the
+    CS tooth space (chord sagitta ≤ 0.2² / 8ρ ≈ 2e-7 mm on the 20 µm fillets), point folded into
+    its tooth space; the reference points are the S1 points turned to each tooth's angle."""
+    fs, cs = rings
+    ref, on_cs, gap = tip_gaps(case, fs, cs)
+    beta, p = assembly_poses(case, fs.zf)
+    q = tip_points_s1(fs)
+    c, s = np.cos(beta)[:, None], np.sin(beta)[:, None]
+    g = np.stack([c * q[:, 0] + s * q[:, 1], -s * q[:, 0] + c * q[:, 1]], -1) + p[:, None, :]
+    # the CS point is at the gap's distance from the assembled tip point
+    assert np.allclose(np.linalg.norm(on_cs - g, axis=-1), np.abs(gap), atol=1e-12)
+    k = 7
+    assert np.allclose(ref[k], rot(2 * math.pi * k / fs.zf, q + [0, fs.r_m]), atol=1e-12)
+    pitch = 2 * math.pi / cs.zc
+    th = np.rint(polar_angle(g) / pitch) * pitch
+    loc = np.stack([rot(-t, x) for t, x in zip(th.ravel(), g.reshape(-1, 2))])
+    chain = sample_chain(cs.pieces, 0.0002)
+    poly = shapely.Polygon(np.vstack([[0.0, 0.0], chain]))          # the tooth-space air, for the sign
+    d = shapely.distance(shapely.LineString(chain), shapely.points(loc))
+    sign = np.where(shapely.contains_xy(poly, loc[:, 0], loc[:, 1]), -1.0, 1.0)
+    near = np.abs(gap.ravel()) < 0.2          # the tips near the CS; far ones meet its outer circle side
+    assert np.allclose((sign * d)[near], gap.ravel()[near], atol=1e-6)
+    assert np.abs(gap).min() < 0.015          # measured 9.8 µm: the nearest tips get patches
+
+
+def test_patches_refine_the_mesh_there(case, rings, tmp_path):
+    """Coarse mesh with the fixture CS: one patch per tip within mesh.patch_gap_um; every CS and FS
+    boundary facet inside a patch (its centre more than one size inside the ball) is no longer
+    than the patch size (5 %: gmsh rounds a curve's edge count to an integer, as in
+    test_meshing_mesh); with patch_radius = 0 there are none."""
+    fs, cs = rings
+    sizes = sizes_for(case, fs.root_fillet.length, "coarse")
+    pt = tip_contact_patches(case, fs, cs, sizes)
+    _, _, gap = tip_gaps(case, fs, cs)
+    assert len(pt["cs"]) == len(pt["fs"]) == int((np.abs(gap) <= case.mesh.patch_gap_um * 1e-3).sum()) > 0
+    none = dataclasses.replace(case, mesh=dataclasses.replace(case.mesh, patch_radius=0.0))
+    assert tip_contact_patches(none, fs, cs, sizes) == {"fs": [], "cs": []}
+
+    s = mesh_design(case, fixture_tooth_space(case, gap=GAP), tmp_path, "fixture", "coarse", pictures=False)
+    assert s["tip_contact_patches"]["count"] == len(pt["cs"])
+    m, _ = load(tmp_path / "model.msh")
+    h = sizes.h_patch
+    for body, groups in (("fs", ("fs_flanks", "fs_tips")), ("cs", ("cs_flanks", "cs_fillets", "cs_bottoms"))):
+        f = m.facets[:, np.concatenate([m.boundaries[gp] for gp in groups])]
+        mid = 0.5 * (m.p[:, f[0]] + m.p[:, f[1]]).T
+        L = np.linalg.norm(m.p[:, f[0]] - m.p[:, f[1]], axis=0)
+        c = np.array([b[:2] for b in pt[body]])
+        dist = np.min(np.linalg.norm(mid[:, None, :] - c[None], axis=-1), axis=1)
+        inside = dist < case.mesh.patch_radius - h
+        assert inside.sum() >= len(c)                     # every patch holds boundary facets
+        assert L[inside].max() <= 1.05 * h, (body, L[inside].max(), h)
