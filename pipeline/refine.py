@@ -1,10 +1,9 @@
 """Second FEA pass with the mesh refined around the contact patches of a first pass.
 
-The default mesh resolves the root fillets but not the contact patches: the Hertz half-width of
-the loaded pairs (8–30 µm) is below the flank element size (12–50 µm), so peak pressures, contact
-compliance and with it the load sharing depend on the mesh (docs/fem.md, "Mesh convergence").
-Uniform refinement to a few µm is out of reach (≈ 20 M DOFs); the contact is local, so this pass
-refines only where the first pass found pressure:
+The default mesh resolves the root fillets and, with the a-priori tip patches of
+``meshing.patches`` (6 µm), the load sharing; it does not resolve the tip contacts themselves (Hertz
+half-width ≈ 2 µm on the 0.03 mm tip round of dca160: docs/fem.md, "Mesh convergence"). This
+diagnostic pass refines further, only where the first pass found pressure:
 
 1. from ``<out>/<case>/<method>/fea/load.vtu`` take the FS flank nodes with contact pressure > 0,
    grouped by FS tooth and flank side; each group is a patch: centre and radius of its points in

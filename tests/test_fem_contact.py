@@ -16,6 +16,23 @@ from fem.surface import Surface
 E, NU = 206000.0, 0.3
 
 
+def _hertz(R: float, h_far: float, h_contact: float, reuse: bool = True):
+    """Half disc of radius R (mm) pushed 0.04 mm onto a rigid flat in two increments; returns the
+    model, the contact pair and the solved problem."""
+    m = meshes.half_disc(R, h_far, h_contact, 0.8)
+    K = elasticity.stiffness(m, {"disc": Material(E, NU)}, 1.0)
+    top = m.node_dofs(m.facet_nodes("disc_top"))
+    cb = ConstraintBuilder(m.ndof)
+    cb.prescribe(top[1], -0.04)
+    cb.prescribe(top[0], 0.0)
+    dm = cb.build()
+    pair = ContactPair("hertz", Surface.from_model(m, "disc_arc"), RigidPlane((0, 0), (0, 1)), 1.0, m.ndof,
+                       eps=10 * E / h_contact)
+    pr = Problem(K, dm, [pair], Settings(max_penetration=0.05e-3), reuse_states=reuse)
+    pr.run_step(Step("load", 2, apply=lambda t: np.zeros(dm.nq), u_D_scale=lambda t: t))
+    return m, pair, pr
+
+
 def test_hertz_cylinder_on_rigid_flat_plane_stress():
     """Half disc R = 10 mm pressed on a rigid flat by a prescribed approach (plane stress, E* = E).
 
@@ -27,17 +44,7 @@ def test_hertz_cylinder_on_rigid_flat_plane_stress():
     maximum is p0 within 5 % (L2 projection of a P1 stress on a contact 10 elements wide), at
     less than 0.2a depth — the reason the FS maximum of a loaded tooth tip is its peak pressure."""
     R = 10.0
-    m = meshes.half_disc(R, 1.0, 0.02, 0.8)
-    K = elasticity.stiffness(m, {"disc": Material(E, NU)}, 1.0)
-    top = m.node_dofs(m.facet_nodes("disc_top"))
-    cb = ConstraintBuilder(m.ndof)
-    cb.prescribe(top[1], -0.04)
-    cb.prescribe(top[0], 0.0)
-    dm = cb.build()
-    pair = ContactPair("hertz", Surface.from_model(m, "disc_arc"), RigidPlane((0, 0), (0, 1)), 1.0, m.ndof,
-                       eps=10 * E / 0.02)
-    pr = Problem(K, dm, [pair], Settings(max_penetration=0.05e-3))
-    pr.run_step(Step("load", 2, apply=lambda t: np.zeros(dm.nq), u_D_scale=lambda t: t))
+    m, pair, pr = _hertz(R, 1.0, 0.02)
     st = pair.evaluate(pr.u())
     assert pair.penetration(st) <= 0.05e-3
     P = np.sum(pair.w * st.p)
@@ -113,17 +120,7 @@ def test_reused_contact_states_give_identical_results():
     displacements and multipliers, and with fewer contact evaluations."""
     out = []
     for reuse in (False, True):
-        m = meshes.half_disc(10.0, 2.0, 0.1, 0.8)
-        K = elasticity.stiffness(m, {"disc": Material(E, NU)}, 1.0)
-        top = m.node_dofs(m.facet_nodes("disc_top"))
-        cb = ConstraintBuilder(m.ndof)
-        cb.prescribe(top[1], -0.04)
-        cb.prescribe(top[0], 0.0)
-        dm = cb.build()
-        pair = ContactPair("hertz", Surface.from_model(m, "disc_arc"), RigidPlane((0, 0), (0, 1)), 1.0, m.ndof,
-                           eps=10 * E / 0.1)
-        pr = Problem(K, dm, [pair], Settings(max_penetration=0.05e-3), reuse_states=reuse)
-        pr.run_step(Step("load", 2, apply=lambda t: np.zeros(dm.nq), u_D_scale=lambda t: t))
+        _, pair, pr = _hertz(10.0, 2.0, 0.1, reuse)
         out.append((pr.q.copy(), pair.lam.copy(), pr.stats.get("contact_reused", 0)))
     (q0, l0, n0), (q1, l1, n1) = out
     assert np.array_equal(q0, q1) and np.array_equal(l0, l1)
