@@ -37,7 +37,7 @@ from .constraints import ConstraintBuilder, mean_motion_rows
 from .contact import ContactPair
 from .material import Material
 from .model import Model, load_msh
-from .hertz import e_star_plane_stress, line_contact
+from .hertz import tip_round_contacts
 from .recovery import nodal_stress, principal, von_mises
 from .rigid import CamContour
 from .solver import Problem, Settings, Step
@@ -241,16 +241,14 @@ class GearFEA:
 
     def _tip_hertz(self, force: np.ndarray) -> dict:
         """Hertz line contact of each pair's force on the FS tip round (plane stress, CS flank
-        curvature ignored: an upper bound by ≤ 4 %, see :mod:`fem.hertz`). The loaded flanks touch
+        curvature left out: ≤ 4 % on dca160, see :mod:`fem.hertz`). The loaded flanks touch
         at the tips, in a patch ~2b wide that the mesh does not resolve (``pair_contact_facets``):
         p0 is then the converged peak pressure, and the FS von Mises maximum there, that the FE
         values approach under refinement. Empty without a tip round (a sharp tip: singular)."""
         f, rt = self.case.fea, self.case.dca.tip_round
         if rt <= 0:
             return {}
-        e_cs = f.E_cs if f.cs_model == "elastic" else math.inf
-        es = e_star_plane_stress(f.E_fs, e_cs)
-        bp = [line_contact(F / f.face_width, rt, es) for F in force]
+        bp = tip_round_contacts(force, f.face_width, rt, f.E_fs, f.E_cs if f.cs_model == "elastic" else math.inf)
         return {"pair_tip_hertz_p0_MPa": [p for _, p in bp],
                 "pair_tip_hertz_half_width_um": [1e3 * b for b, _ in bp],
                 "tip_hertz_p0_max_MPa": float(max(p for _, p in bp)),

@@ -61,19 +61,29 @@ def assembly_poses(case: Case, zf: int) -> tuple[np.ndarray, np.ndarray]:
     return beta, p
 
 
-def overlap(case: Case, fs: FSTooth, cs: CSRing, ds: float = 0.002) -> Overlap:
-    """Deepest penetration of the assembled FS outline into the CS material (mm)."""
-    pts1 = sample_chain(tuple(fs.outline_s1()), ds)                         # (n, 2) in S1
-    beta, p = assembly_poses(case, fs.zf)
+def assembled(case: Case, zf: int, pts1: np.ndarray) -> np.ndarray:
+    """Tooth-frame points (n, 2) (S1, mm) placed on every FS tooth at its assembly pose: (zf, n, 2)."""
+    beta, p = assembly_poses(case, zf)
     c, s = np.cos(beta)[:, None], np.sin(beta)[:, None]
-    g = np.stack([c * pts1[:, 0] + s * pts1[:, 1], -s * pts1[:, 0] + c * pts1[:, 1]], -1) + p[:, None, :]
+    return np.stack([c * pts1[:, 0] + s * pts1[:, 1], -s * pts1[:, 0] + c * pts1[:, 1]], -1) + p[:, None, :]
+
+
+def fold(g: np.ndarray, cs: CSRing) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Global points (..., 2) turned into the frame of their nearest CS tooth space: (j, local
+    points, in_air), j the tooth-space index (unreduced) and in_air whether the point lies in that
+    tooth space's air region (between the tooth-space chain and the centre)."""
     pitch = 2 * np.pi / cs.zc
     j = np.rint(polar_angle(g) / pitch).astype(int)
     cth, sth = np.cos(-j * pitch), np.sin(-j * pitch)
     loc = np.stack([cth * g[..., 0] + sth * g[..., 1], -sth * g[..., 0] + cth * g[..., 1]], -1)
-    chain = sample_chain(cs.pieces, 0.001)
-    air = shapely.Polygon(np.vstack([[0.0, 0.0], chain]))
-    in_air = shapely.contains_xy(air, loc[..., 0], loc[..., 1])
+    air = shapely.Polygon(np.vstack([[0.0, 0.0], sample_chain(cs.pieces, 0.001)]))
+    return j, loc, shapely.contains_xy(air, loc[..., 0], loc[..., 1])
+
+
+def overlap(case: Case, fs: FSTooth, cs: CSRing, ds: float = 0.002) -> Overlap:
+    """Deepest penetration of the assembled FS outline into the CS material (mm)."""
+    g = assembled(case, fs.zf, sample_chain(tuple(fs.outline_s1()), ds))
+    j, loc, in_air = fold(g, cs)
     r = np.hypot(loc[..., 0], loc[..., 1])
     d = distance_to_chain(cs.pieces, loc)
     depth = np.where(in_air | (r > cs.outer_radius), -d, d)

@@ -20,10 +20,10 @@ import numpy as np
 
 from casefile import Case
 
-from .chain import closest_on_chain, polar_angle, rot
+from .chain import closest_on_chain, rot
 from .cs_geometry import CSRing
 from .fs_geometry import FSTooth
-from .interference import assembly_poses
+from .interference import assembled, fold
 from .sizes import MeshSizes
 
 
@@ -40,24 +40,14 @@ def tip_gaps(case: Case, fs: FSTooth, cs: CSRing) -> tuple[np.ndarray, np.ndarra
     """Per FS tooth and side: the tip point's reference position, the point of the CS outline
     nearest to its assembled position (zf, 2, 2), and that distance (zf, 2), signed like
     :func:`meshing.interference.overlap` (> 0 inside the CS material), mm."""
-    import shapely
-
-    from conjugate.curves import sample_chain
-
     q = tip_points_s1(fs)
-    k = np.arange(fs.zf)
-    ref = np.stack([rot(2 * np.pi * kk / fs.zf, q + [0.0, fs.r_m]) for kk in k])
-    beta, p = assembly_poses(case, fs.zf)
-    c, s = np.cos(beta)[:, None], np.sin(beta)[:, None]
-    g = np.stack([c * q[:, 0] + s * q[:, 1], -s * q[:, 0] + c * q[:, 1]], -1) + p[:, None, :]
-    pitch = 2 * np.pi / cs.zc
-    j = np.rint(polar_angle(g) / pitch)
-    cth, sth = np.cos(-j * pitch), np.sin(-j * pitch)
-    loc = np.stack([cth * g[..., 0] + sth * g[..., 1], -sth * g[..., 0] + cth * g[..., 1]], -1)
-    air = shapely.Polygon(np.vstack([[0.0, 0.0], sample_chain(cs.pieces, 0.001)]))
+    ref = np.stack([rot(2 * np.pi * k / fs.zf, q + [0.0, fs.r_m]) for k in range(fs.zf)])  # once per tooth
+    j, loc, in_air = fold(assembled(case, fs.zf, q), cs)
     near, d = closest_on_chain(cs.pieces, loc)
-    on_cs = np.stack([cth * near[..., 0] - sth * near[..., 1], sth * near[..., 0] + cth * near[..., 1]], -1)
-    return ref, on_cs, np.where(shapely.contains_xy(air, loc[..., 0], loc[..., 1]), -d, d)
+    a = -j * (2 * np.pi / cs.zc)                         # back from the tooth-space frame
+    ca, sa = np.cos(a), np.sin(a)
+    on_cs = np.stack([ca * near[..., 0] - sa * near[..., 1], sa * near[..., 0] + ca * near[..., 1]], -1)
+    return ref, on_cs, np.where(in_air, -d, d)
 
 
 def tip_contact_patches(case: Case, fs: FSTooth, cs: CSRing, sizes: MeshSizes) -> dict[str, list[tuple]]:

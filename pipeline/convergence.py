@@ -20,7 +20,7 @@ from typing import Any
 
 from casefile.output import write_json, write_text
 
-from fem.hertz import e_star_plane_stress, line_contact
+from fem.hertz import tip_round_contacts
 
 from .metrics import most_loaded_pair, pair_mean
 
@@ -47,9 +47,9 @@ def level_row(summary: dict, h_flank_mm: float | None = None) -> dict[str, Any]:
     rt = case.get("dca", {}).get("tip_round", 0.0)
     fea = case.get("fea", {})
     hertz = None
-    if rt and fea:
+    if rt and fea:   # from the pair forces: summaries written before fem reported it have none
         e_cs = fea["E_cs"] if fea.get("cs_model", "elastic") == "elastic" else math.inf
-        hertz = line_contact(max(f) / bw, rt, e_star_plane_stress(fea["E_fs"], e_cs))
+        hertz = tip_round_contacts([max(f)], bw, rt, fea["E_fs"], e_cs)[0]
     return {"dofs": summary["model"]["mesh_stats"]["dofs"],
             "h_flank_um": 1e3 * h_flank_mm if h_flank_mm else None,
             "fs_vm_max_mpa": d["fs_max_von_mises"]["von_mises_MPa"],
