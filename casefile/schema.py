@@ -191,6 +191,12 @@ class Mesh:
                              _nonneg, default=0.03)
     patch_gap_um: float = _f(float, "must be > 0 (an FS tip this close to the CS at assembly, µm, gets a "
                              "contact patch)", _pos, default=30.0)
+    h_tip: float = _f(float, "must be >= 0 (element size on the surface of the resolved tip-contact cores, "
+                      "mm; 0: from level)", _size, default=0.0)
+    tip_core_radius: float = _f(float, "must be >= 0 (radius of the resolved tip-contact cores, mm; 0: none)",
+                                _nonneg, default=0.012)
+    tip_core_gap_um: float = _f(float, "must be > 0 (an FS tip this close to the CS at assembly, µm, gets a "
+                                "resolved contact core)", _pos, default=3.0)
     cs_outer_radius: float = _f(float, "must be > 0 (outer radius of the circular spline, mm)", _pos,
                                 default=32.0)
     interference_tol_um: float = _f(float, "must be > 0 (largest FS–CS overlap at assembly accepted, µm)",

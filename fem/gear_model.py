@@ -38,6 +38,7 @@ from .contact import ContactPair
 from .material import Material
 from .model import Model, load_msh
 from .hertz import tip_round_contacts
+from .tips import tip_zones
 from .recovery import nodal_stress, principal, von_mises
 from .rigid import CamContour
 from .solver import Problem, Settings, Step
@@ -219,6 +220,7 @@ class GearFEA:
             "cam_contact_arc_deg": float(self._cam_arc(st_cam)),
             "excluded_at_insertion": self.excluded_at_insertion,
             **self._tip_hertz(force),
+            **self._tip_zones(st_fl, Fq, ft, force),
         }
         out["tip_clearance_minor_axis"] = self.tip_clearance(u)
         th = float(pr.q[self.theta_col])
@@ -253,6 +255,23 @@ class GearFEA:
                 "pair_tip_hertz_half_width_um": [1e3 * b for b, _ in bp],
                 "tip_hertz_p0_max_MPa": float(max(p for _, p in bp)),
                 "tip_round_mm": rt}
+
+    def _tip_zones(self, st, Fq: np.ndarray, ft: np.ndarray, force: np.ndarray) -> dict:
+        """The part of each pair's contact at the FS tip, and whether the mesh resolves it
+        (:func:`fem.tips.tip_zones`); the tip points are where the convex arc meets the tip round
+        (:func:`meshing.patches.tip_points_s1`), turned to each tooth."""
+        from meshing.chain import rot
+        from meshing.fs_geometry import fs_tooth
+        from meshing.patches import tip_points_s1
+
+        case = self.case
+        zf = case.gear.zf
+        fs = fs_tooth(case)
+        q = tip_points_s1(fs) + [0.0, fs.r_m]
+        tips = np.stack([rot(2 * math.pi * k / zf, q) for k in range(zf)])    # (zf, 2 sides, 2)
+        zone = case.mesh.tip_core_radius if case.mesh.tip_core_radius > 0 else case.mesh.patch_radius
+        return tip_zones(self.flanks.slave.X[:, 2], self.flanks.slave.length, st.p.max(axis=1) > 0,
+                         Fq.sum(axis=1), ft, tips, zone, force)
 
     def _cam_arc(self, st) -> float:
         """Angular extent (deg) of the bore in contact with the cam (pressure > 1 % of its peak)."""

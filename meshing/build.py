@@ -116,7 +116,7 @@ def mesh_design(case: Case, tooth_space, out_dir: str | Path, method: str = "", 
     engaged = engaged_predicate(case)
     fs_ring, cs_ring = fs.ring(), cs.ring()
     tips = tip_contact_patches(case, fs, cs, sizes)
-    balls = {b: tips[b] + list((patches or {}).get(b, ())) for b in ("fs", "cs")}
+    balls = {b: tips[b] + list((patches or {}).get(b, ())) for b in ("fs", "cs", "fs_surface", "cs_surface")}
     t1 = time.perf_counter()
     with atomic_path(out_dir / "model.msh") as tmp:
         built = build_and_mesh(str(tmp), fs_ring, fs.r_bore, cs_ring, cs.outer_radius,
@@ -155,6 +155,8 @@ def mesh_design(case: Case, tooth_space, out_dir: str | Path, method: str = "", 
     summary["method"] = method
     summary["tip_contact_patches"] = {"count": len(tips["cs"]), "radius_mm": case.mesh.patch_radius,
                                       "size_mm": sizes.h_patch, "gap_um": case.mesh.patch_gap_um}
+    summary["tip_contact_cores"] = {"count": len(tips["cs_surface"]), "radius_mm": case.mesh.tip_core_radius,
+                                    "size_mm": sizes.h_tip, "gap_um": case.mesh.tip_core_gap_um}
     if patches:
         summary["contact_patches"] = {k: len(v) for k, v in patches.items()}
     summary["provenance"] = provenance(case)

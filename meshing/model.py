@@ -21,7 +21,7 @@ import numpy as np
 
 from conjugate.curves import Arc
 
-from .chain import Labelled
+from .chain import Labelled, closest_on_piece
 from .sizes import MeshSizes, curve_size
 
 PHYSICAL_SURFACES = ("fs", "cs", "cam")
@@ -124,11 +124,42 @@ def _ball(fld, x: float, y: float, radius: float, h_in: float, h_cap: float, gro
     return b
 
 
+def _surface_cores(fld, cores: list[tuple[float, float, float, float]], ring: list[tuple[int, object]],
+                   h_cap: float, growth: float) -> int:
+    """Size h on the outline within radius of each centre (x, y, radius, h), growing by ``growth``
+    per mm away from the outline and away from the disc: Max(Min of the cores' Balls, Threshold
+    on the distance to the outline curves that pass through a disc). ``ring``: (tag, piece)."""
+    xy = np.array([c[:2] for c in cores], float)
+    rad = np.array([c[2] for c in cores], float)
+    h_min = min(c[3] for c in cores)
+    near = [(t, pc.length) for t, pc in ring
+            if np.any(np.linalg.norm(xy - closest_on_piece(pc, xy), axis=1) <= rad)]
+    if not near:
+        raise ValueError("a resolved tip-contact core touches no outline curve of its body")
+    d = fld.add("Distance")
+    fld.setNumbers(d, "CurvesList", [t for t, _ in near])
+    # samples h_min/2 apart: a point of the outline is within h_min/4 of one, where the size is h_min
+    fld.setNumber(d, "Sampling", int(min(20000, math.ceil(max(L for _, L in near) / (h_min / 2)) + 1)))
+    th = fld.add("Threshold")
+    fld.setNumber(th, "InField", d)
+    fld.setNumber(th, "SizeMin", h_min)
+    fld.setNumber(th, "SizeMax", h_cap)
+    fld.setNumber(th, "DistMin", h_min / 4)
+    fld.setNumber(th, "DistMax", h_min / 4 + (h_cap - h_min) / growth)
+    mn = fld.add("Min")
+    fld.setNumbers(mn, "FieldsList", [_ball(fld, x, y, r, h, h_cap, growth) for x, y, r, h in cores])
+    mx = fld.add("Max")
+    fld.setNumbers(mx, "FieldsList", [mn, th])
+    return mx
+
+
 def _body_field(gmsh, surface: int, curves: list[tuple[int, float, float]], sizes: MeshSizes, h_cap: float,
-                patches: list[tuple[float, float, float, float]] = ()) -> int:
-    """Min of Distance+Threshold fields (one per distinct curve size below the cap), the cap and
-    optional contact-patch balls (x, y, radius, size), restricted to the body's surface and its
-    boundary. ``curves``: (tag, length, size)."""
+                patches: list[tuple[float, float, float, float]] = (),
+                cores: list[tuple[float, float, float, float]] = (), ring: list[tuple[int, object]] = ()) -> int:
+    """Min of Distance+Threshold fields (one per distinct curve size below the cap), the cap,
+    optional contact-patch balls (x, y, radius, size) and resolved surface cores (see
+    :func:`_surface_cores`; ``ring``: (tag, piece) of the body's outline), restricted to the
+    body's surface and its boundary. ``curves``: (tag, length, size)."""
     fld = gmsh.model.mesh.field
     by_h: dict[float, list[tuple[int, float]]] = {}
     for tag, length, h in curves:
@@ -140,6 +171,8 @@ def _body_field(gmsh, surface: int, curves: list[tuple[int, float, float]], size
     fld.setString(cap, "F", repr(float(h_cap)))
     parts.append(cap)
     parts += [_ball(fld, x, y, r, h, h_cap, sizes.growth) for x, y, r, h in patches]
+    if cores:
+        parts.append(_surface_cores(fld, list(cores), list(ring), h_cap, sizes.growth))
     mn = fld.add("Min")
     fld.setNumbers(mn, "FieldsList", parts)
     rs = fld.add("Restrict")
@@ -158,7 +191,8 @@ def build_and_mesh(path: str, fs_ring: list[Labelled], r_bore: float, cs_ring: l
     through them.
     ``engaged(lp) -> bool`` tells which tooth curves are refined. ``patches``: optional
     {"fs": [(x, y, radius, size)], "cs": [...]} contact-patch refinements (mm), FS in its reference
-    (meshed, undeformed) frame, CS in the assembled frame (see pipeline/refine.py).
+    (meshed, undeformed) frame, CS in the assembled frame (see pipeline/refine.py), and optional
+    resolved surface cores "fs_surface", "cs_surface" of the same form (see :func:`_surface_cores`).
     """
     import gmsh
 
@@ -213,10 +247,12 @@ def build_and_mesh(path: str, fs_ring: list[Labelled], r_bore: float, cs_ring: l
 
         f_fs = _body_field(gmsh, s_fs, sized(fs_ring, b.fs_curves, sizes.h_rim)
                            + circle_sized(bore, "fs_bore", r_bore, sizes.h_rim), sizes, sizes.h_rim,
-                           (patches or {}).get("fs", ()))
+                           (patches or {}).get("fs", ()), (patches or {}).get("fs_surface", ()),
+                           [(t, lp.piece) for lp, t in zip(fs_ring, b.fs_curves)])
         f_cs = _body_field(gmsh, s_cs, sized(cs_ring, b.cs_curves, sizes.h_cs_max)
                            + circle_sized(outer, "cs_outer", r_outer, sizes.h_cs_max), sizes, sizes.h_cs_max,
-                           (patches or {}).get("cs", ()))
+                           (patches or {}).get("cs", ()), (patches or {}).get("cs_surface", ()),
+                           [(t, lp.piece) for lp, t in zip(cs_ring, b.cs_curves)])
         seg = np.linalg.norm(np.roll(cam_points, -1, axis=0) - cam_points, axis=1)
         h_c = min(float(seg.max()), sizes.h_cam)           # one element per point spacing
         f_cam = _body_field(gmsh, s_cam, [(t, float(seg[cut[k]:cut[k + 1]].sum()), h_c) for k, t in enumerate(cam)],

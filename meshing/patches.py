@@ -51,13 +51,27 @@ def tip_gaps(case: Case, fs: FSTooth, cs: CSRing) -> tuple[np.ndarray, np.ndarra
 
 
 def tip_contact_patches(case: Case, fs: FSTooth, cs: CSRing, sizes: MeshSizes) -> dict[str, list[tuple]]:
-    """{"fs": [(x, y, radius, size)], "cs": [...]} (mm) for every FS tip within ``mesh.patch_gap_um``
-    of the CS at assembly; empty lists when ``mesh.patch_radius`` is 0."""
-    radius = case.mesh.patch_radius
-    if radius <= 0 or sizes.h_patch <= 0:
-        return {"fs": [], "cs": []}
+    """Refinements about the FS tips that come close to the CS at assembly (mm).
+
+    ``"fs"``, ``"cs"``: Balls (x, y, radius, size) for every tip within ``mesh.patch_gap_um``
+    (none when ``mesh.patch_radius`` or ``h_patch`` is 0). ``"fs_surface"``, ``"cs_surface"``:
+    resolved cores (x, y, radius, size) for every tip within ``mesh.tip_core_gap_um``: size
+    ``h_tip`` on the body's outline within ``mesh.tip_core_radius`` of the centre, growing away
+    from the outline and from the centre (:func:`meshing.model.build_and_mesh`), so that a
+    contact a few micrometres wide is resolved without a disc of tiny elements (none when
+    ``mesh.tip_core_radius`` or ``h_tip`` is 0)."""
+    out: dict[str, list[tuple]] = {"fs": [], "cs": [], "fs_surface": [], "cs_surface": []}
+    radius, core = case.mesh.patch_radius, case.mesh.tip_core_radius
+    balls, cores = radius > 0 and sizes.h_patch > 0, core > 0 and sizes.h_tip > 0
+    if not (balls or cores):
+        return out
     ref, on_cs, gap = tip_gaps(case, fs, cs)
-    near = np.abs(gap) <= case.mesh.patch_gap_um * 1e-3
-    h = sizes.h_patch
-    return {"fs": [(float(x), float(y), radius, h) for x, y in ref[near]],
-            "cs": [(float(x), float(y), radius, h) for x, y in on_cs[near]]}
+    if balls:
+        near = np.abs(gap) <= case.mesh.patch_gap_um * 1e-3
+        out["fs"] = [(float(x), float(y), radius, sizes.h_patch) for x, y in ref[near]]
+        out["cs"] = [(float(x), float(y), radius, sizes.h_patch) for x, y in on_cs[near]]
+    if cores:
+        near = np.abs(gap) <= case.mesh.tip_core_gap_um * 1e-3
+        out["fs_surface"] = [(float(x), float(y), core, sizes.h_tip) for x, y in ref[near]]
+        out["cs_surface"] = [(float(x), float(y), core, sizes.h_tip) for x, y in on_cs[near]]
+    return out

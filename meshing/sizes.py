@@ -17,14 +17,16 @@ from dataclasses import asdict, dataclass
 from casefile import Case
 
 # per level: h_flank (mm), fillet elements, h_tooth (mm), rim divisions, h_cs_max, h_cam (mm), sag (µm),
-# h_patch (mm, inside the tip-contact patches of meshing.patches)
+# h_patch (mm, inside the tip-contact patches of meshing.patches), h_tip (mm, on the surface of the
+# resolved tip-contact cores of meshing.patches; 0 = no cores: they are opt-in through mesh.h_tip, as
+# the contact solver does not yet converge reliably on them — docs/meshing.md)
 LEVELS = {
     "coarse": dict(h_flank=0.05, fillet_div=1, h_tooth=0.10, rim_div=4, h_cs_max=1.2, h_cam=1.5, sag_um=0.5,
-                   h_patch=0.012),
-    "default": dict(h_flank=0.025, fillet_div=2, h_tooth=0.06, rim_div=5, h_cs_max=0.8, h_cam=1.0,
-                    sag_um=0.1, h_patch=0.006),
+                   h_patch=0.012, h_tip=0.0),
+    "default": dict(h_flank=0.025, fillet_div=3, h_tooth=0.06, rim_div=5, h_cs_max=0.8, h_cam=1.0,
+                    sag_um=0.1, h_patch=0.006, h_tip=0.0),
     "fine": dict(h_flank=0.012, fillet_div=4, h_tooth=0.04, rim_div=7, h_cs_max=0.5, h_cam=0.8, sag_um=0.03,
-                 h_patch=0.003),
+                 h_patch=0.003, h_tip=0.0),
 }
 FAR_SAG = 4.0     # sagitta factor on the flanks outside the engagement sectors
 GROWTH = 0.5      # size increase per unit distance away from a refined curve (mm/mm)
@@ -43,6 +45,7 @@ class MeshSizes:
     h_cam: float
     sag: float
     h_patch: float = 0.0
+    h_tip: float = 0.0
     growth: float = GROWTH
 
     def arc_size(self, radius: float, h: float) -> float:
@@ -69,7 +72,8 @@ def sizes_for(case: Case, fillet_length: float, level: str | None = None) -> Mes
     h_tooth = min(pick("h_tooth", lv["h_tooth"]), h_rim)
     return MeshSizes(level=level or mk.level, h_flank=h_flank, h_fillet=h_fillet, h_tooth=h_tooth,
                      h_rim=h_rim, h_cs_max=pick("h_cs_max", lv["h_cs_max"]), h_cam=pick("h_cam", lv["h_cam"]),
-                     sag=pick("sag_um", lv["sag_um"]) * 1e-3, h_patch=pick("h_patch", lv["h_patch"]))
+                     sag=pick("sag_um", lv["sag_um"]) * 1e-3, h_patch=pick("h_patch", lv["h_patch"]),
+                     h_tip=pick("h_tip", lv["h_tip"]))
 
 
 SAG_GROUPS = ("fs_tips", "fs_roots", "fs_bore", "cs_tips", "cs_bottoms", "cs_outer", "cam_contour")

@@ -35,6 +35,16 @@ def hertz_half_width_um(force_n: float, peak_mpa: float, face_width_mm: float) -
     return 2.0 * force_n / (math.pi * peak_mpa * face_width_mm) * 1e3 if peak_mpa > 0 else 0.0
 
 
+def _tip_facets_at_max(d: dict) -> int | None:
+    """Slave facets in contact in the tip zone of the FS tooth where the FS maximum is (None when
+    not reported): ≥ 10 = a resolved Hertz contact (fem.tips.TIP_RESOLVED_FACETS)."""
+    c, mx = d["contact"], d["fs_max_von_mises"]
+    if "pair_tip_contact_facets" not in c or "tooth" not in mx:
+        return None
+    n = c["pair_tip_contact_facets"]
+    return n[mx["tooth"] % len(n)]
+
+
 def level_row(summary: dict, h_flank_mm: float | None = None) -> dict[str, Any]:
     """The convergence quantities of one design at one mesh level, from its ``summary.json`` (and
     the engaged-flank element size of its mesh, if known)."""
@@ -63,6 +73,10 @@ def level_row(summary: dict, h_flank_mm: float | None = None) -> dict[str, Any]:
             "most_loaded_contact_facets": (d["contact"].get("pair_contact_facets") or [None] * len(f))[kk],
             "tip_hertz_p0_mpa": hertz[1] if hertz else None,
             "tip_hertz_half_width_um": 1e3 * hertz[0] if hertz else None,
+            "tip_contacts": d["contact"].get("tip_contacts"),
+            "tip_contacts_unresolved": (len(d["contact"]["tip_contacts_unresolved"])
+                                        if "tip_contacts_unresolved" in d["contact"] else None),
+            "fs_vm_max_tip_facets": _tip_facets_at_max(d),
             "loaded_pairs": d["contact"]["loaded_pairs"],
             "stiffness_nm_per_arcmin": summary["steps"]["load"]["metrics"]["torsional_stiffness_nm_per_arcmin"],
             "_root_s1": s1,
@@ -119,6 +133,9 @@ TABLE_ROWS = (
     ("most_loaded_contact_facets", "slave facets in contact, most loaded pair", "{}"),
     ("tip_hertz_p0_mpa", "Hertz p0 of the largest pair force on the tip round (MPa)", "{:.0f}"),
     ("tip_hertz_half_width_um", "  its Hertz half-width (µm)", "{:.2f}"),
+    ("fs_vm_max_tip_facets", "tip-zone facets in contact at the FS-maximum tooth", "{}"),
+    ("tip_contacts", "tip contacts carrying > 1 % of the largest pair force", "{}"),
+    ("tip_contacts_unresolved", "  of them unresolved (< 10 facets)", "{}"),
     ("loaded_pairs", "loaded pairs", "{}"),
     ("stiffness_nm_per_arcmin", "torsional stiffness (N·m/arcmin)", "{:.2f}"),
     ("seconds", "FEA wall time (s)", "{:.0f}"),

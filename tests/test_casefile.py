@@ -58,6 +58,9 @@ BAD = [
     ("nan", setk("gear", "m", float("nan")), "gear.m", "finite"),
     ("huge-deformation", setk("gear", "w0_star", 20.0), "gear.w0_star", "0.2·r_m"),
     ("section-not-table", lambda d: d.update(backlash=3), "backlash", "must be a table"),
+    ("tip-core-gap-zero", lambda d: d.setdefault("mesh", {}).update(tip_core_gap_um=0.0), "mesh.tip_core_gap_um",
+     "> 0"),
+    ("h-tip-negative", lambda d: d.setdefault("mesh", {}).update(h_tip=-1e-4), "mesh.h_tip", ">= 0"),
 ]
 
 

@@ -92,7 +92,7 @@ def test_patches_refine_the_mesh_there(case, rings, tmp_path):
     _, _, gap = tip_gaps(case, fs, cs)
     assert len(pt["cs"]) == len(pt["fs"]) == int((np.abs(gap) <= case.mesh.patch_gap_um * 1e-3).sum()) > 0
     none = dataclasses.replace(case, mesh=dataclasses.replace(case.mesh, patch_radius=0.0))
-    assert tip_contact_patches(none, fs, cs, sizes) == {"fs": [], "cs": []}
+    assert not any(tip_contact_patches(none, fs, cs, sizes).values())   # coarse: no cores either
 
     s = mesh_design(case, fixture_tooth_space(case, gap=GAP), tmp_path, "fixture", "coarse", pictures=False)
     assert s["tip_contact_patches"]["count"] == len(pt["cs"])
@@ -107,3 +107,49 @@ def test_patches_refine_the_mesh_there(case, rings, tmp_path):
         inside = dist < case.mesh.patch_radius - h
         assert inside.sum() >= len(c)                     # every patch holds boundary facets
         assert L[inside].max() <= 1.05 * h, (body, L[inside].max(), h)
+
+
+def test_resolved_cores_refine_only_the_surface(case, rings, tmp_path):
+    """Coarse mesh, fixture CS, resolved cores asked for (h_tip = 1 µm on tips within 12 µm; the
+    fixture's nearest tips are 9.8 µm away): one core per such tip in each body; every outline
+    facet within the core radius (less one size) is no longer than h_tip (5 %, as above); the
+    core refines the surface, not the disc: triangles deeper than 6 µm under the outline in a
+    core are larger than 2·h_tip (the size grows at g = 0.5/mm away from the outline, so at 6 µm
+    it is ≈ 4 µm); the triangles added stay within twice the estimate of a graded strip, per core
+    and body ∫ 2r dy / (√3/4·(h + g·y)²) = 2r / (√3/4·g·h) plus two graded end fans
+    π/(√3/4·g²)·ln(r/h) — a disc filled at h_tip would cost (r/h)·π/4·g times more, growing with r/h."""
+    fs, cs = rings
+    mk = dataclasses.replace(case.mesh, h_tip=0.001, tip_core_gap_um=12.0, tip_core_radius=0.012)
+    c2 = dataclasses.replace(case, mesh=mk)
+    sizes = sizes_for(c2, fs.root_fillet.length, "coarse")
+    assert all(sizes_for(case, fs.root_fillet.length, lv).h_tip == 0.0 for lv in ("coarse", "default", "fine"))  # opt-in
+    pt = tip_contact_patches(c2, fs, cs, sizes)
+    _, _, gap = tip_gaps(c2, fs, cs)
+    n = int((np.abs(gap) <= 12e-3).sum())
+    assert len(pt["fs_surface"]) == len(pt["cs_surface"]) == n > 0
+    s0 = mesh_design(case, fixture_tooth_space(case, gap=GAP), tmp_path / "a", "fixture", "coarse",
+                     pictures=False)
+    s = mesh_design(c2, fixture_tooth_space(case, gap=GAP), tmp_path / "b", "fixture", "coarse", pictures=False)
+    assert s["tip_contact_cores"]["count"] == n
+    m, _ = load(tmp_path / "b" / "model.msh")
+    h, r = sizes.h_tip, mk.tip_core_radius
+    for body, groups in (("fs", ("fs_flanks", "fs_tips")), ("cs", ("cs_flanks", "cs_fillets", "cs_bottoms"))):
+        f = m.facets[:, np.concatenate([m.boundaries[gp] for gp in groups])]
+        mid = 0.5 * (m.p[:, f[0]] + m.p[:, f[1]]).T
+        L = np.linalg.norm(m.p[:, f[0]] - m.p[:, f[1]], axis=0)
+        c = np.array([b[:2] for b in pt[body + "_surface"]])
+        inside = np.min(np.linalg.norm(mid[:, None, :] - c[None], axis=-1), axis=1) < r - h
+        assert inside.sum() >= len(c) * (r / h)           # ≥ r/h fine facets per core (a core spans ≥ r of outline)
+        assert L[inside].max() <= 1.05 * h, (body, L[inside].max(), h)
+        t = m.t[:, m.subdomains[body]]
+        cen = m.p[:, t].mean(axis=1).T
+        in_core = np.min(np.linalg.norm(cen[:, None, :] - c[None], axis=-1), axis=1) < r
+        depth = np.linalg.norm(mid[None, inside] - cen[in_core, None], axis=-1).min(axis=1)
+        edge = np.max([np.linalg.norm(m.p[:, t[i, in_core]] - m.p[:, t[(i + 1) % 3, in_core]], axis=0)
+                       for i in range(3)], axis=0)
+        deep = depth > 0.006
+        assert deep.any() and edge[deep].min() > 2 * h, (body, edge[deep].min())
+    added = s["total"]["elements"] - s0["total"]["elements"]
+    g, a = sizes.growth, math.sqrt(3) / 4
+    est = 2 * n * (2 * r / (a * g * h) + math.pi / (a * g**2) * math.log(r / h))
+    assert 0 < added < 2 * est, (added, est)
