@@ -110,6 +110,7 @@ class ContactPair:
         self.Nt = sparse.csr_matrix((np.broadcast_to(Phi[:, None, :], (2, nf, self.nq)).ravel(),
                                      (cols, rows)), shape=(nf * self.nq, nn))  # p_q = Nt @ P
         self.eps = np.broadcast_to(np.asarray(self.eps, float), (nn,)).copy()
+        self.eps0 = self.eps.copy()
         if self.lam is None:
             self.lam = np.zeros(nn)
         if self.candidate is None:
@@ -259,6 +260,11 @@ class ContactPair:
     def uzawa(self, st: ContactState) -> None:
         """Λ ← P at every slave node (multipliers of the next Newton solve)."""
         self.lam = st.pn.copy()
+
+    def open_pressure(self, st: ContactState) -> float:
+        """Largest gap (mm) at a node that carries pressure (complementarity violation)."""
+        m = st.node_ok & (st.pn > 0)
+        return float(max(0.0, np.max(st.gn[m]))) if m.any() else 0.0
 
     def penetration(self, st: ContactState) -> float:
         """Largest penetration max(−ĝ_j) over candidate slave nodes (mm)."""

@@ -93,6 +93,7 @@ class Problem:
     q_springs: dict = field(default_factory=dict)  # weak springs on q columns (e.g. θ_cs), N·mm/rad
     full_step_if_residual_drops: bool = False
     label: str = ""  # shown in the per-increment progress lines
+    _settled: bool = False  # the current state is a converged increment (see _carry_pressures)
     reuse_states: bool = True  # reuse the contact states of an unchanged u and pair state (see states)
     stats: dict = field(default_factory=lambda: {"newton_iterations": 0,
                                                    "solve_time_s": 0.0, "contact_time_s": 0.0})
@@ -144,6 +145,15 @@ class Problem:
         self.q, self.mu, self.uD_t = snap[0].copy(), snap[1].copy(), snap[2]
         for p, (lam, eps, cand, en) in zip(self.pairs, snap[3]):
             p.lam, p.eps, p.candidate, p.enabled = lam.copy(), eps.copy(), cand.copy(), en
+
+    def _carry_pressures(self) -> None:
+        """At a converged state, before the next increment: multipliers ← the pressures (the state
+        stays in equilibrium), penalties ← their initial values. A penalty raised in an earlier
+        increment would make every contact that closes now as stiff as the worst one ever was, and
+        the energy line search would then advance one contact event per Newton iteration."""
+        for p, x in zip(self.pairs, self.states(self.u())):
+            p.uzawa(x)
+            p.eps = p.eps0.copy()
 
     def _pair_key(self) -> list:
         return [(p.lam, p.eps, p.candidate, p.enabled, p.master) for p in self.pairs]
@@ -327,15 +337,20 @@ class Problem:
                 if not self.newton(f_ext, rec):
                     return False
                 st, pen = self._penetration()
+            # complementarity as well as penetration: multipliers carried from the previous
+            # increment can hold pressure on a gap that has opened since
+            opn = max([p.open_pressure(x) for p, x in zip(self.pairs, st)] + [0.0])
             rec["penetration_mm"].append(pen)
+            rec.setdefault("open_gap_mm", []).append(opn)
             rec["uzawa"] = k + 1
-            if pen <= s.max_penetration:
+            viol = max(pen, opn)
+            if viol <= s.max_penetration:
                 return True
             for p, x in zip(self.pairs, st):
                 p.uzawa(x)
-                if pen > 0.5 * pen_prev:
+                if viol > 0.5 * pen_prev:
                     p.eps = p.eps * 10.0
-            pen_prev = pen
+            pen_prev = viol
         rec["reason"] = f"penetration {pen:.3e} mm > {s.max_penetration:.3e} mm after {s.max_uzawa} Uzawa updates"
         return False
 
@@ -350,6 +365,8 @@ class Problem:
         while t < 1.0 - 1e-12:
             t1 = min(1.0, t + dt)
             snap = self.snapshot()
+            if self._settled:
+                self._carry_pressures()
             if prev is not None and t > prev[0]:
                 self.q = self.q + (t1 - t) / (t - prev[0]) * (self.q - prev[1])
             rec = {"step": step.name, "t": t1, "dt": t1 - t, "cutbacks": cuts}
@@ -362,6 +379,7 @@ class Problem:
             rec["time_s"] = time.perf_counter() - t0
             _progress(self.label, rec, ok)
             if ok:
+                self._settled = True
                 records.append(rec)
                 prev = (t, snap[0])
                 t = t1

@@ -18,15 +18,15 @@ from casefile import Case
 
 # per level: h_flank (mm), fillet elements, h_tooth (mm), rim divisions, h_cs_max, h_cam (mm), sag (µm),
 # h_patch (mm, inside the tip-contact patches of meshing.patches), h_tip (mm, on the surface of the
-# resolved tip-contact cores of meshing.patches; 0 = no cores: they are opt-in through mesh.h_tip, as
-# the contact solver does not yet converge reliably on them — docs/meshing.md)
+# resolved tip-contact cores of meshing.patches, ≈ b/10 of dca160's tip contacts; 0: none — coarse
+# leaves the tip contacts unresolved, fem/tips.py lists them)
 LEVELS = {
     "coarse": dict(h_flank=0.05, fillet_div=1, h_tooth=0.10, rim_div=4, h_cs_max=1.2, h_cam=1.5, sag_um=0.5,
                    h_patch=0.012, h_tip=0.0),
     "default": dict(h_flank=0.025, fillet_div=3, h_tooth=0.06, rim_div=5, h_cs_max=0.8, h_cam=1.0,
-                    sag_um=0.1, h_patch=0.006, h_tip=0.0),
+                    sag_um=0.1, h_patch=0.006, h_tip=0.0002),
     "fine": dict(h_flank=0.012, fillet_div=4, h_tooth=0.04, rim_div=7, h_cs_max=0.5, h_cam=0.8, sag_um=0.03,
-                 h_patch=0.003, h_tip=0.0),
+                 h_patch=0.003, h_tip=0.0001),
 }
 FAR_SAG = 4.0     # sagitta factor on the flanks outside the engagement sectors
 GROWTH = 0.5      # size increase per unit distance away from a refined curve (mm/mm)

@@ -226,11 +226,17 @@ def run_study(study: Study, results_root: str | Path = ROOT / "results", schedul
             if cluster is not None:
                 cluster.close()
     summary = write_study(study, results, outdir, time.perf_counter() - t0)
-    if tuple(study.varied) == ("mesh.level",) and "fea" in study.stages and summary["n_failed"] == 0:
+    if _parameters(study) == ("mesh.level",) and "fea" in study.stages and summary["n_failed"] == 0:
         from .convergence import write as write_convergence
 
         write_convergence(outdir, results_root)  # convergence.{json,md} of a mesh-level study
     return summary
+
+
+def _parameters(study: Study) -> tuple[str, ...]:
+    """The varied case keys that are parameters: ``conjugate.methods`` only splits the designs
+    over variants (so that they run on separate workers); every row already names its design."""
+    return tuple(k for k in study.varied if k != "conjugate.methods")
 
 
 def write_study(study: Study, results: dict[int, dict], outdir: Path, seconds: float) -> dict:
@@ -284,7 +290,7 @@ def plot_study(rows: list[dict], study: Study, outdir: Path) -> None:
 
     from casefile.output import save_figure
 
-    for par in study.varied:
+    for par in _parameters(study):
         vals = [r.get(par) for r in rows if r.get("status") == "ok"]
         if not vals:
             continue

@@ -122,7 +122,7 @@ def test_resolved_cores_refine_only_the_surface(case, rings, tmp_path):
     mk = dataclasses.replace(case.mesh, h_tip=0.001, tip_core_gap_um=12.0, tip_core_radius=0.012)
     c2 = dataclasses.replace(case, mesh=mk)
     sizes = sizes_for(c2, fs.root_fillet.length, "coarse")
-    assert all(sizes_for(case, fs.root_fillet.length, lv).h_tip == 0.0 for lv in ("coarse", "default", "fine"))  # opt-in
+    assert sizes_for(case, fs.root_fillet.length, "coarse").h_tip == 0.0      # coarse: no cores by default
     pt = tip_contact_patches(c2, fs, cs, sizes)
     _, _, gap = tip_gaps(c2, fs, cs)
     n = int((np.abs(gap) <= 12e-3).sum())
