@@ -180,8 +180,11 @@ def _client(scheduler: str | None, n_workers: int):
 
     if scheduler:
         return Client(scheduler), None
+    # no per-worker memory limit: a fine-level FEA variant needs ≈ 10 GB and a worker's RSS grows
+    # over the variants it has run; the "auto" limit (RAM / workers: 11.8 GB here) paused and would
+    # have killed (and retried) a fine variant. The OS is the only limit.
     cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                           dashboard_address=None, memory_limit="auto",
+                           dashboard_address=None, memory_limit=0,
                            env={"OMP_NUM_THREADS": "1", "PYTHONHASHSEED": "0"})
     return Client(cluster), cluster
 
@@ -338,7 +341,8 @@ def main(argv=None) -> int:
     except StudyError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    print(f"study {study.name}: {len(study.variants)} variants (both designs each),"
+    each = "one design each" if "conjugate.methods" in study.varied else "the case's designs each"
+    print(f"study {study.name}: {len(study.variants)} variants ({each}),"
           f" stages {', '.join(study.stages)}, varied {', '.join(study.varied) or '-'}")
     s = run_study(study, args.results, scheduler=args.scheduler or None, n_workers=args.workers)
     print(f"study {study.name}: {s['n_ok']} ok ({s['n_cached']} from cache), {s['n_failed']} failed,"
