@@ -351,7 +351,8 @@ class Problem:
                 if viol > 0.5 * pen_prev:
                     p.eps = p.eps * 10.0
             pen_prev = viol
-        rec["reason"] = f"penetration {pen:.3e} mm > {s.max_penetration:.3e} mm after {s.max_uzawa} Uzawa updates"
+        rec["reason"] = (f"penetration {pen:.3e} mm or pressurised gap {opn:.3e} mm > {s.max_penetration:.3e} mm "
+                         f"after {s.max_uzawa} Uzawa updates")
         return False
 
     # ------------------------------------------------------------------ a step
