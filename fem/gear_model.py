@@ -243,10 +243,10 @@ class GearFEA:
 
     def _tip_hertz(self, force: np.ndarray) -> dict:
         """Hertz line contact of each pair's force on the FS tip round (plane stress, CS flank
-        curvature left out: ≤ 4 % on dca160, see :mod:`fem.hertz`). The loaded flanks touch
-        at the tips, in a patch ~2b wide that the mesh does not resolve (``pair_contact_facets``):
-        p0 is then the converged peak pressure, and the FS von Mises maximum there, that the FE
-        values approach under refinement. Empty without a tip round (a sharp tip: singular)."""
+        curvature left out: ≤ 4 % on dca160, see :mod:`fem.hertz`): a reference for the FE tip
+        contact, exact when the whole pair force is on the round; where the convex arc shares it,
+        the resolved FE peak is lower (``_tip_zones`` says whether it is resolved). Empty without
+        a tip round (a sharp tip: singular)."""
         f, rt = self.case.fea, self.case.dca.tip_round
         if rt <= 0:
             return {}

@@ -139,6 +139,7 @@ def _surface_cores(fld, cores: list[tuple[float, float, float, float]], ring: li
     d = fld.add("Distance")
     fld.setNumbers(d, "CurvesList", [t for t, _ in near])
     # samples h_min/2 apart: a point of the outline is within h_min/4 of one, where the size is h_min
+    # (capped at 20 000 per curve: on a curve longer than 10⁴·h_min the outline size grows by ≤ growth·spacing/2)
     fld.setNumber(d, "Sampling", int(min(20000, math.ceil(max(L for _, L in near) / (h_min / 2)) + 1)))
     th = fld.add("Threshold")
     fld.setNumber(th, "InField", d)

@@ -47,6 +47,7 @@ def test_hertz_cylinder_on_rigid_flat_plane_stress():
     m, pair, pr = _hertz(R, 1.0, 0.02)
     st = pair.evaluate(pr.u())
     assert pair.penetration(st) <= 0.05e-3
+    assert pair.open_pressure(st) <= 0.05e-3     # complementarity: no pressure on an open gap
     P = np.sum(pair.w * st.p)
     a = np.sqrt(4 * P * R / (np.pi * E))
     p0 = 2 * P / (np.pi * a)
@@ -90,6 +91,7 @@ def test_shrink_fit_two_rings_deformable_master():
                + bb / 100000.0 * ((bb**2 + a**2) / (bb**2 - a**2) - 0.25))
     assert np.abs(st.p / pex - 1).max() < 0.01
     assert pair.penetration(st) <= 0.05e-3
+    assert pair.open_pressure(st) <= 0.05e-3     # complementarity: no pressure on an open gap
     F = pair.force_vector(st)
     assert np.hypot(*F) < 1e-5 * pex * 2 * np.pi * bb
     assert max(abs(v) for v in pr.reaction_rows().values()) < 1e-5 * pex * 2 * np.pi * bb
