@@ -197,6 +197,12 @@ class Mesh:
                                 _nonneg, default=0.012)
     tip_core_gap_um: float = _f(float, "must be > 0 (an FS tip this close to the CS at assembly, µm, gets a "
                                 "resolved contact core)", _pos, default=3.0)
+    h_flank_core: float = _f(float, "must be >= 0 (element size on the surface of the resolved flank-contact "
+                             "cores, mm; 0: from level)", _size, default=0.0)
+    flank_core_radius: float = _f(float, "must be >= 0 (radius of the resolved flank-contact cores, mm; 0: none)",
+                                  _nonneg, default=0.03)
+    flank_core_gap_um: float = _f(float, "must be > 0 (an FS flank this close to the CS at assembly, µm, gets a "
+                                  "resolved contact core about its closest point)", _pos, default=3.0)
     cs_outer_radius: float = _f(float, "must be > 0 (outer radius of the circular spline, mm)", _pos,
                                 default=32.0)
     interference_tol_um: float = _f(float, "must be > 0 (largest FS–CS overlap at assembly accepted, µm)",

@@ -39,13 +39,16 @@ from .material import Material
 from .model import Model, load_msh
 from .hertz import tip_round_contacts
 from .tips import tip_zones
-from .recovery import nodal_stress, principal, von_mises
+from .resolution import contact_zones
+from .recovery import facet_trace, nodal_stress, principal, von_mises
 from .rigid import CamContour
 from .solver import Problem, Settings, Step
 from .surface import Surface, p2_line_shape
 
 FS_SLAVE = ("fs_flanks", "fs_tips")
 CS_MASTER = ("cs_flanks", "cs_tips", "cs_fillets", "cs_bottoms")
+FILLET_SAMPLES = 9   # samples per root-fillet facet (ends included): the quadratic trace of a P2 field
+                     # between nodes; 9 puts a sample within 1/16 of the facet from any interior peak
 
 
 def tooth_index(xy: np.ndarray, z: int) -> np.ndarray:
@@ -174,13 +177,16 @@ class GearFEA:
         out["fs_max_von_mises"] = vm_max(nodes_fs)
         out["fs_max_von_mises"]["tooth"] = int(tooth_index(X[:, [nodes_fs[np.argmax(vm[nodes_fs])]]], zf)[0])
         out["cs_max_von_mises"] = vm_max(nodes_cs) if self.case.fea.cs_model == "elastic" else None
-        # root fillets per FS tooth
-        fn = model.facet_nodes("fs_root_fillets")
-        tk = tooth_index(X[:, fn], zf)
+        # root fillets per FS tooth: the max along each fillet (the P2 trace of the recovered
+        # stress sampled between the nodes, FILLET_SAMPLES per facet), not only at its nodes
+        ff = model.facets["fs_root_fillets"]
+        Sf, xf = facet_trace(model, S, ff, FILLET_SAMPLES)
+        s1f, vmf = principal(Sf)[0].max(axis=1), von_mises(Sf).max(axis=1)
+        tk = tooth_index(xf[:, :, FILLET_SAMPLES // 2], zf)
         root_s1 = np.full(zf, -np.inf)
         root_vm = np.zeros(zf)
-        np.maximum.at(root_s1, tk, s1[fn])
-        np.maximum.at(root_vm, tk, vm[fn])
+        np.maximum.at(root_s1, tk, s1f)
+        np.maximum.at(root_vm, tk, vmf)
         out["root_fillet"] = {"max_principal_MPa": root_s1.tolist(), "von_mises_MPa": root_vm.tolist()}
         # contacts
         st_cam = self.cam.evaluate(u)
@@ -221,6 +227,8 @@ class GearFEA:
             "excluded_at_insertion": self.excluded_at_insertion,
             **self._tip_hertz(force),
             **self._tip_zones(st_fl, Fq, ft, force),
+            **contact_zones(model.mesh.facets[:, self.flanks.slave.facets], st_fl.p.max(axis=1) > 0,
+                            Fq.sum(axis=1), ft, self.flanks.slave.X[:, 2], force),
         }
         out["tip_clearance_minor_axis"] = self.tip_clearance(u)
         th = float(pr.q[self.theta_col])

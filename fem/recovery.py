@@ -43,3 +43,34 @@ def principal(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     c = 0.5 * (s[0] + s[1])
     r = np.sqrt(0.25 * (s[0] - s[1]) ** 2 + s[2] ** 2)
     return c + r, c - r
+
+
+def facet_trace(model: Model, field: np.ndarray, facets: np.ndarray, n: int = 9
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """A nodal P2 field and the position along mesh facets, between the nodes.
+
+    The recovered stress is continuous P2, so on a facet it is the quadratic through its two vertex
+    nodes and its midside node; a peak between nodes (a fillet three elements long) is missed by a
+    max over the nodes. Positions follow the isoparametric (curved) facet.
+
+    Parameters
+    ----------
+    model : the P2 model (node numbering: vertices, then nverts + facet)
+    field : (k, nnodes) nodal values (e.g. σxx, σyy, τxy in MPa)
+    facets : (nf,) mesh facet indices
+    n : samples per facet, end points included (≥ 2)
+
+    Returns
+    -------
+    values : (k, nf, n) the field at the samples
+    x : (2, nf, n) their reference coordinates (mm)
+    """
+    from .surface import p2_line_shape
+
+    m = model.mesh
+    facets = np.asarray(facets)
+    nodes = np.stack([m.facets[0, facets], m.facets[1, facets], m.nvertices + facets])   # (3, nf)
+    N = p2_line_shape(np.linspace(0.0, 1.0, n))                                        # (3, n)
+    values = np.einsum("knf,ns->kfs", field[:, nodes], N)
+    x = np.einsum("knf,ns->kfs", model.node_coords()[:, nodes], N)
+    return values, x

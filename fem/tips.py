@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-TIP_RESOLVED_FACETS = 10      # slave facets in contact across a tip contact for it to count as resolved
+from .resolution import RESOLVED_FACETS as TIP_RESOLVED_FACETS   # facets across a resolved contact
 
 
 def tip_zones(mid: np.ndarray, length: np.ndarray, touching: np.ndarray, facet_force: np.ndarray,

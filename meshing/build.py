@@ -155,8 +155,11 @@ def mesh_design(case: Case, tooth_space, out_dir: str | Path, method: str = "", 
     summary["method"] = method
     summary["tip_contact_patches"] = {"count": len(tips["cs"]), "radius_mm": case.mesh.patch_radius,
                                       "size_mm": sizes.h_patch, "gap_um": case.mesh.patch_gap_um}
-    summary["tip_contact_cores"] = {"count": len(tips["cs_surface"]), "radius_mm": case.mesh.tip_core_radius,
+    nt = tips["n_tip_cores"]
+    summary["tip_contact_cores"] = {"count": nt, "radius_mm": case.mesh.tip_core_radius,
                                     "size_mm": sizes.h_tip, "gap_um": case.mesh.tip_core_gap_um}
+    summary["flank_contact_cores"] = {"count": len(tips["cs_surface"]) - nt, "radius_mm": case.mesh.flank_core_radius,
+                                      "size_mm": sizes.h_flank_core, "gap_um": case.mesh.flank_core_gap_um}
     if patches:
         summary["contact_patches"] = {k: len(v) for k, v in patches.items()}
     summary["provenance"] = provenance(case)

@@ -20,7 +20,7 @@ import numpy as np
 
 from casefile import Case
 
-from .chain import closest_on_chain, rot
+from .chain import closest_on_chain
 from .cs_geometry import CSRing
 from .fs_geometry import FSTooth
 from .interference import assembled, fold
@@ -36,12 +36,14 @@ def tip_points_s1(fs: FSTooth) -> np.ndarray:
     return np.array([q, q * [-1.0, 1.0]])
 
 
-def tip_gaps(case: Case, fs: FSTooth, cs: CSRing) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per FS tooth and side: the tip point's reference position, the point of the CS outline
-    nearest to its assembled position (zf, 2, 2), and that distance (zf, 2), signed like
-    :func:`meshing.interference.overlap` (> 0 inside the CS material), mm."""
-    q = tip_points_s1(fs)
-    ref = np.stack([rot(2 * np.pi * k / fs.zf, q + [0.0, fs.r_m]) for k in range(fs.zf)])  # once per tooth
+def _nearest_cs(case: Case, fs: FSTooth, cs: CSRing, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Tooth-frame points q (n, 2) (S1) on every FS tooth: their reference positions, the points of
+    the CS outline nearest to their assembled positions (zf, n, 2), and those distances (zf, n),
+    signed like :func:`meshing.interference.overlap` (> 0 inside the CS material), mm."""
+    ang = 2 * np.pi * np.arange(fs.zf) / fs.zf
+    c, s = np.cos(ang)[:, None], np.sin(ang)[:, None]
+    p = q + [0.0, fs.r_m]
+    ref = np.stack([c * p[:, 0] + s * p[:, 1], -s * p[:, 0] + c * p[:, 1]], -1)     # rot(2πk/zf, p)
     j, loc, in_air = fold(assembled(case, fs.zf, q), cs)
     near, d = closest_on_chain(cs.pieces, loc)
     a = -j * (2 * np.pi / cs.zc)                         # back from the tooth-space frame
@@ -50,28 +52,67 @@ def tip_gaps(case: Case, fs: FSTooth, cs: CSRing) -> tuple[np.ndarray, np.ndarra
     return ref, on_cs, np.where(in_air, -d, d)
 
 
+def tip_gaps(case: Case, fs: FSTooth, cs: CSRing) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per FS tooth and side: the tip point's reference position, the point of the CS outline
+    nearest to its assembled position (zf, 2, 2), and that distance (zf, 2), signed like
+    :func:`meshing.interference.overlap` (> 0 inside the CS material), mm."""
+    return _nearest_cs(case, fs, cs, tip_points_s1(fs))
+
+
+def flank_gaps(case: Case, fs: FSTooth, cs: CSRing, ds: float = 5e-4) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per FS tooth and side, the point of its flank (tip round, convex arc, line, concave arc)
+    closest to the CS at assembly — where a flank that is not touching at its tip closes first
+    under load: its reference position and the CS point nearest to it (zf, 2, 2), and the signed
+    distance (zf, 2) as :func:`tip_gaps`. Flanks sampled every ``ds`` (mm); the clearance of
+    conjugate flanks varies slowly along them (≈ s²/2R with R of mm), so the sampling moves the
+    point by ≤ ds/2 and its gap by ≪ 1 nm."""
+    from conjugate.curves import sample_chain
+
+    right = sample_chain(tuple(fs.right()[:-1]), ds) - [0.0, fs.r_m]       # tip end first, no fillet
+    out = []
+    for q in (right, right * [-1.0, 1.0]):
+        ref, on_cs, g = _nearest_cs(case, fs, cs, q)
+        k = np.argmax(g, axis=1)                          # least clearance (or deepest overlap)
+        i = np.arange(fs.zf)
+        out.append((ref[i, k], on_cs[i, k], g[i, k]))
+    return tuple(np.stack([o[n] for o in out], axis=1) for n in range(3))
+
+
 def tip_contact_patches(case: Case, fs: FSTooth, cs: CSRing, sizes: MeshSizes) -> dict[str, list[tuple]]:
-    """Refinements about the FS tips that come close to the CS at assembly (mm).
+    """Refinements about the FS tips and flank points that come close to the CS at assembly (mm).
 
     ``"fs"``, ``"cs"``: Balls (x, y, radius, size) for every tip within ``mesh.patch_gap_um``
     (none when ``mesh.patch_radius`` or ``h_patch`` is 0). ``"fs_surface"``, ``"cs_surface"``:
-    resolved cores (x, y, radius, size) for every tip within ``mesh.tip_core_gap_um``: size
-    ``h_tip`` on the body's outline within ``mesh.tip_core_radius`` of the centre, growing away
-    from the outline and from the centre (:func:`meshing.model.build_and_mesh`), so that a
-    contact a few micrometres wide is resolved without a disc of tiny elements (none when
-    ``mesh.tip_core_radius`` or ``h_tip`` is 0)."""
+    resolved cores (x, y, radius, size) for every tip within ``mesh.tip_core_gap_um`` (size
+    ``h_tip``, radius ``mesh.tip_core_radius``), then for every flank whose closest point
+    (:func:`flank_gaps`) is within ``mesh.flank_core_gap_um`` (size ``h_flank_core``, radius
+    ``mesh.flank_core_radius``; where that point is at the tip, the two nest: the finer size wins
+    where they overlap, and the flank core carries the contact's tail down the flank): size h on the body's
+    outline within the radius of the centre, growing away from the outline and from the centre
+    (:func:`meshing.model.build_and_mesh`), so that a contact a few micrometres wide is resolved
+    without a disc of tiny elements (none when the radius or the size is 0). ``"n_tip_cores"``:
+    how many of the cores are tip cores (the first ones)."""
+    mk = case.mesh
     out: dict[str, list[tuple]] = {"fs": [], "cs": [], "fs_surface": [], "cs_surface": []}
-    radius, core = case.mesh.patch_radius, case.mesh.tip_core_radius
+    radius, core = mk.patch_radius, mk.tip_core_radius
     balls, cores = radius > 0 and sizes.h_patch > 0, core > 0 and sizes.h_tip > 0
-    if not (balls or cores):
+    flanks = mk.flank_core_radius > 0 and sizes.h_flank_core > 0
+    out["n_tip_cores"] = 0
+    if not (balls or cores or flanks):
         return out
     ref, on_cs, gap = tip_gaps(case, fs, cs)
     if balls:
-        near = np.abs(gap) <= case.mesh.patch_gap_um * 1e-3
+        near = np.abs(gap) <= mk.patch_gap_um * 1e-3
         out["fs"] = [(float(x), float(y), radius, sizes.h_patch) for x, y in ref[near]]
         out["cs"] = [(float(x), float(y), radius, sizes.h_patch) for x, y in on_cs[near]]
-    if cores:
-        near = np.abs(gap) <= case.mesh.tip_core_gap_um * 1e-3
-        out["fs_surface"] = [(float(x), float(y), core, sizes.h_tip) for x, y in ref[near]]
-        out["cs_surface"] = [(float(x), float(y), core, sizes.h_tip) for x, y in on_cs[near]]
+    tip_core = (np.abs(gap) <= mk.tip_core_gap_um * 1e-3) if cores else np.zeros(gap.shape, bool)
+    out["fs_surface"] = [(float(x), float(y), core, sizes.h_tip) for x, y in ref[tip_core]]
+    out["cs_surface"] = [(float(x), float(y), core, sizes.h_tip) for x, y in on_cs[tip_core]]
+    out["n_tip_cores"] = int(tip_core.sum())
+    if flanks:
+        fref, fcs, fgap = flank_gaps(case, fs, cs)
+        near = np.abs(fgap) <= mk.flank_core_gap_um * 1e-3
+        r, h = mk.flank_core_radius, sizes.h_flank_core
+        out["fs_surface"] += [(float(x), float(y), r, h) for x, y in fref[near]]
+        out["cs_surface"] += [(float(x), float(y), r, h) for x, y in fcs[near]]
     return out

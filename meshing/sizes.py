@@ -19,14 +19,15 @@ from casefile import Case
 # per level: h_flank (mm), fillet elements, h_tooth (mm), rim divisions, h_cs_max, h_cam (mm), sag (µm),
 # h_patch (mm, inside the tip-contact patches of meshing.patches), h_tip (mm, on the surface of the
 # resolved tip-contact cores of meshing.patches, ≈ b/10 of dca160's tip contacts; 0: none — coarse
-# leaves the tip contacts unresolved, fem/tips.py lists them)
+# leaves the tip contacts unresolved, fem/tips.py lists them), h_flank_core (mm, on the surface of the
+# resolved flank-contact cores: ≈ b/5 of the lightest flank contact counted as loaded, ~1 N)
 LEVELS = {
     "coarse": dict(h_flank=0.05, fillet_div=1, h_tooth=0.10, rim_div=4, h_cs_max=1.2, h_cam=1.5, sag_um=0.5,
-                   h_patch=0.012, h_tip=0.0),
+                   h_patch=0.012, h_tip=0.0, h_flank_core=0.0),
     "default": dict(h_flank=0.025, fillet_div=3, h_tooth=0.06, rim_div=5, h_cs_max=0.8, h_cam=1.0,
-                    sag_um=0.1, h_patch=0.006, h_tip=0.0002),
+                    sag_um=0.1, h_patch=0.006, h_tip=0.0002, h_flank_core=0.001),
     "fine": dict(h_flank=0.012, fillet_div=4, h_tooth=0.04, rim_div=7, h_cs_max=0.5, h_cam=0.8, sag_um=0.03,
-                 h_patch=0.003, h_tip=0.0001),
+                 h_patch=0.003, h_tip=0.0001, h_flank_core=0.0005),
 }
 FAR_SAG = 4.0     # sagitta factor on the flanks outside the engagement sectors
 GROWTH = 0.5      # size increase per unit distance away from a refined curve (mm/mm)
@@ -46,6 +47,7 @@ class MeshSizes:
     sag: float
     h_patch: float = 0.0
     h_tip: float = 0.0
+    h_flank_core: float = 0.0
     growth: float = GROWTH
 
     def arc_size(self, radius: float, h: float) -> float:
@@ -73,7 +75,7 @@ def sizes_for(case: Case, fillet_length: float, level: str | None = None) -> Mes
     return MeshSizes(level=level or mk.level, h_flank=h_flank, h_fillet=h_fillet, h_tooth=h_tooth,
                      h_rim=h_rim, h_cs_max=pick("h_cs_max", lv["h_cs_max"]), h_cam=pick("h_cam", lv["h_cam"]),
                      sag=pick("sag_um", lv["sag_um"]) * 1e-3, h_patch=pick("h_patch", lv["h_patch"]),
-                     h_tip=pick("h_tip", lv["h_tip"]))
+                     h_tip=pick("h_tip", lv["h_tip"]), h_flank_core=pick("h_flank_core", lv["h_flank_core"]))
 
 
 SAG_GROUPS = ("fs_tips", "fs_roots", "fs_bore", "cs_tips", "cs_bottoms", "cs_outer", "cam_contour")

@@ -77,6 +77,11 @@ def level_row(summary: dict, h_flank_mm: float | None = None) -> dict[str, Any]:
             "tip_contacts_unresolved": (len(d["contact"]["tip_contacts_unresolved"])
                                         if "tip_contacts_unresolved" in d["contact"] else None),
             "fs_vm_max_tip_facets": _tip_facets_at_max(d),
+            "contact_zones": d["contact"].get("contact_zones"),
+            "contact_zones_unresolved": (len(d["contact"]["contact_zones_unresolved"])
+                                         if "contact_zones_unresolved" in d["contact"] else None),
+            "force_unresolved_pct": (100 * d["contact"]["force_unresolved_share"]
+                                     if "force_unresolved_share" in d["contact"] else None),
             "loaded_pairs": d["contact"]["loaded_pairs"],
             "stiffness_nm_per_arcmin": summary["steps"]["load"]["metrics"]["torsional_stiffness_nm_per_arcmin"],
             "_root_s1": s1,
@@ -136,6 +141,9 @@ TABLE_ROWS = (
     ("fs_vm_max_tip_facets", "tip-zone facets in contact at the FS-maximum tooth", "{}"),
     ("tip_contacts", "tip contacts carrying > 1 % of the largest pair force", "{}"),
     ("tip_contacts_unresolved", "  of them unresolved (< 10 facets)", "{}"),
+    ("contact_zones", "contact zones, tip or flank, carrying > 1 % of the largest pair force", "{}"),
+    ("contact_zones_unresolved", "  of them unresolved (< 10 facets)", "{}"),
+    ("force_unresolved_pct", "  share of the tooth force they carry (%)", "{:.1f}"),
     ("loaded_pairs", "loaded pairs", "{}"),
     ("stiffness_nm_per_arcmin", "torsional stiffness (N·m/arcmin)", "{:.2f}"),
     ("seconds", "FEA wall time (s)", "{:.0f}"),

@@ -53,28 +53,30 @@ def select(names: list[str] | tuple[str, ...] | None) -> tuple[Stage, ...]:
     return STAGES[: last + 1]
 
 
+def run_stage(st: Stage, case_path: str | Path, out_root: str | Path, quiet: bool = True) -> float:
+    """Run one stage on a case file; returns its wall time (s); raises :class:`StageFailed`."""
+    main = importlib.import_module(st.module + ".__main__" if st.module in ("conjugate", "meshing", "fem")
+                                   else st.module).main
+    buf = io.StringIO()
+    t0 = time.perf_counter()
+    with contextlib.redirect_stdout(buf) if quiet else contextlib.nullcontext():
+        try:
+            code = main([str(case_path), "--out", str(out_root)])
+        except SystemExit as exc:  # argparse or a CLI that exits
+            code = exc.code if isinstance(exc.code, int) else 1
+        except Exception as exc:
+            raise StageFailed(st.name, 1, buf.getvalue() + f"\n{type(exc).__name__}: {exc}") from exc
+    if code:
+        raise StageFailed(st.name, code, buf.getvalue())
+    return time.perf_counter() - t0
+
+
 def run_stages(case_path: str | Path, out_root: str | Path, stages=None, quiet: bool = True) -> dict:
     """Run the stages in order on one case file; returns per-stage wall times (s).
 
     Output of each stage is captured (and attached to :class:`StageFailed` on failure).
     """
-    times = {}
-    for st in select(stages):
-        main = importlib.import_module(st.module + ".__main__" if st.module in ("conjugate", "meshing", "fem")
-                                       else st.module).main
-        buf = io.StringIO()
-        t0 = time.perf_counter()
-        with contextlib.redirect_stdout(buf) if quiet else contextlib.nullcontext():
-            try:
-                code = main([str(case_path), "--out", str(out_root)])
-            except SystemExit as exc:  # argparse or a CLI that exits
-                code = exc.code if isinstance(exc.code, int) else 1
-            except Exception as exc:
-                raise StageFailed(st.name, 1, buf.getvalue() + f"\n{type(exc).__name__}: {exc}") from exc
-        times[st.name] = time.perf_counter() - t0
-        if code:
-            raise StageFailed(st.name, code, buf.getvalue())
-    return times
+    return {st.name: run_stage(st, case_path, out_root, quiet) for st in select(stages)}
 
 
 def outputs_present(results: Path, case_name: str, methods, stages=None) -> bool:

@@ -28,6 +28,7 @@ dask-jobqueue ``SLURMCluster``'s address on a cluster (README, "Studies").
 from __future__ import annotations
 
 import argparse
+import contextlib
 import copy
 import hashlib
 import itertools
@@ -140,6 +141,47 @@ def variant_key(case, stages) -> str:
 
 
 # ----------------------------------------------------------------------------- worker side
+BYTES_PER_DOF = 4.0e3   # FEA peak RSS per P2 DOF, measured on dca160: 5.46 GB at 1.43 M and 10.3 GB
+#                         at 2.73 M DOFs (3.8 kB: the PARDISO factor's fill dominates), rounded up
+LARGE_SHARE = 0.45      # an FEA estimated above this share of the RAM would not fit twice
+
+
+def fea_memory_bytes(results: Path, case_name: str, methods) -> float:
+    """Estimated peak memory (bytes) of the FEA stage of one variant, from its meshes: the designs run
+    one after the other, so the largest; P2 DOFs = 2·(2V + T) per body (V vertices, T triangles,
+    E ≈ V + T edges), FS and CS. 0 when a mesh's quality.json is missing."""
+    dofs = 0
+    for m in methods:
+        q = Path(results) / case_name / m / "mesh" / "quality.json"
+        if not q.is_file():
+            return 0.0
+        b = json.loads(q.read_text())["bodies"]
+        dofs = max(dofs, sum(2 * (2 * b[k]["nodes"] + b[k]["elements"]) for k in ("fs", "cs")))
+    return BYTES_PER_DOF * dofs
+
+
+@contextlib.contextmanager
+def large_fea_slot(nbytes: float, ram: float | None = None, lock_dir: str | None = None):
+    """Hold a machine-wide lock while an FEA too large to run twice at once runs (> LARGE_SHARE of
+    the RAM): the study's workers then run such variants one at a time, smaller ones beside them.
+    An flock on a file in the node-local temp directory: released by the OS if the worker dies,
+    and per machine, which is what memory is (on a cluster each node has its own)."""
+    import fcntl
+    import tempfile
+
+    ram = ram if ram is not None else os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    if nbytes <= LARGE_SHARE * ram:
+        yield False
+        return
+    path = Path(lock_dir or tempfile.gettempdir()) / f"hdfea-large-fea-{os.getuid()}.lock"
+    with open(path, "a") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield True
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
 def run_variant(raw: dict, key: str, cache_root: str, stages: tuple[str, ...]) -> dict:
     """Run (or fetch from cache) one variant; runs in a worker process. Never raises."""
     import tomli_w
@@ -159,7 +201,13 @@ def run_variant(raw: dict, key: str, cache_root: str, stages: tuple[str, ...]) -
         case = _load(raw)
         case_file = vdir / "case.toml"
         write_text(case_file, tomli_w.dumps(raw))
-        times = stage_mod.run_stages(case_file, vdir / "results", stages)
+        times = {}
+        for st in stage_mod.select(stages):
+            slot = contextlib.nullcontext()
+            if st.name == "fea":
+                slot = large_fea_slot(fea_memory_bytes(vdir / "results", case.name, case.conjugate.methods))
+            with slot:
+                times[st.name] = stage_mod.run_stage(st, case_file, vdir / "results")
         rows = [design_metrics(vdir / "results", case.name, m) for m in case.conjugate.methods]
         out = {"key": key, "ok": True, "rows": rows, "stage_seconds": times,
                "seconds": time.perf_counter() - t0, "pid": os.getpid(), "provenance": provenance(case)}

@@ -61,6 +61,12 @@ BAD = [
     ("tip-core-gap-zero", lambda d: d.setdefault("mesh", {}).update(tip_core_gap_um=0.0), "mesh.tip_core_gap_um",
      "> 0"),
     ("h-tip-negative", lambda d: d.setdefault("mesh", {}).update(h_tip=-1e-4), "mesh.h_tip", ">= 0"),
+    ("flank-core-gap-zero", lambda d: d.setdefault("mesh", {}).update(flank_core_gap_um=0.0),
+     "mesh.flank_core_gap_um", "> 0"),
+    ("h-flank-core-negative", lambda d: d.setdefault("mesh", {}).update(h_flank_core=-1e-3), "mesh.h_flank_core",
+     ">= 0"),
+    ("flank-core-radius-negative", lambda d: d.setdefault("mesh", {}).update(flank_core_radius=-0.01),
+     "mesh.flank_core_radius", ">= 0"),
 ]
 
 

@@ -5,7 +5,7 @@ import pytest
 from fem import elasticity, meshes
 from fem.constraints import ConstraintBuilder, mean_motion_rows
 from fem.material import Material
-from fem.recovery import nodal_stress, principal, von_mises
+from fem.recovery import facet_trace, nodal_stress, principal, von_mises
 from fem.solver import Problem, Step
 from fem.surface import Surface, pressure_load
 
@@ -74,6 +74,35 @@ def test_lame_thick_cylinder_plane_stress():
     assert np.allclose(s1, s_ex, rtol=5e-3) and np.allclose(s2, -p, rtol=0.05, atol=2.0)
     vm_ex = np.sqrt(s_ex**2 + s_ex * p + p**2)
     assert np.abs(von_mises(S) / vm_ex - 1).max() < 0.005
+
+
+def test_facet_trace_between_nodes():
+    """The trace of a nodal P2 field along facets: a quadratic field is reproduced exactly on
+    straight facets (to round-off), so a peak between nodes is found to the sampling resolution
+    that a max over the nodes misses; on a curved boundary the sample positions stay on the
+    circle to the P2 geometric error (~h⁴/R³, far below 1e-6·R)."""
+    m = meshes.rectangle(2.0, 1.0, 0.3)
+    X = m.node_coords()
+    x0 = 0.6371                                          # not a node: facets are ~0.3 long
+
+    def q(x):
+        return np.stack([1.0 - (x[0] - x0) ** 2 + 0.5 * x[1], x[0] * x[1], 3.0 + 0 * x[0]])
+
+    f = m.facets["plate_boundary"]
+    n = 9
+    v, xs = facet_trace(m, q(X), f, n)
+    assert v.shape == (3, f.size, n) and xs.shape == (2, f.size, n)
+    assert np.abs(v - q(xs)).max() < 1e-12
+    bottom = np.abs(xs[1]).max(axis=1) < 1e-12
+    h = np.hypot(*(m.mesh.p[:, m.mesh.facets[0, f]] - m.mesh.p[:, m.mesh.facets[1, f]])).max()
+    nb = m.facet_nodes("plate_boundary")
+    nodal_max = q(X[:, nb[np.abs(X[1, nb]) < 1e-12]])[0].max()
+    trace_max = v[0][bottom].max()
+    assert 1.0 - trace_max <= (h / (2 * (n - 1))) ** 2 + 1e-12
+    assert nodal_max < trace_max                          # x0 lies between nodes
+    ring = meshes.ring(10.0, 20.0, 1.0, h_in=0.25)
+    _, xr = facet_trace(ring, ring.node_coords(), ring.facets["ring_in"], n)
+    assert np.abs(np.hypot(*xr) - 10.0).max() < 1e-5
 
 
 def test_material_rejects_bad_values():

@@ -35,3 +35,40 @@ def test_split_counts_forces_and_flags_unresolved_tips():
     f2[20:22] = 0.001
     out2 = tip_zones(mid, length, f2 > 0, f2, tooth, tips, 0.012, np.bincount(tooth, weights=f2))
     assert out2["tip_contacts"] == 1 and out2["tip_contacts_unresolved"] == []
+
+
+def test_contact_zones_split_by_connectivity_and_flag_the_thin_ones():
+    """fem/resolution.py on one chain of 40 facets (vertex k to k+1) along y = 25 mm: touching runs
+    of 12 facets (tooth 3, 6 N, resolved), 2 facets (tooth 3 again, its flank: 3 N, unresolved
+    although its pair has 14 touching facets in all), 1 facet of 0.01 N (< 1 % of the largest
+    pair force: not a zone), and 2 facets of tooth 7 (1 N, unresolved). Touching facets that
+    share no vertex are separate zones even when consecutive in the arrays."""
+    from fem.resolution import RESOLVED_FACETS, contact_zones
+
+    n = 40
+    vertices = np.stack([np.arange(n), np.arange(n) + 1])
+    touching = np.zeros(n, bool)
+    force = np.zeros(n)
+    tooth = np.full(n, 3)
+    tooth[30:] = 7
+    touching[0:12], force[0:12] = True, 0.5
+    touching[15:17], force[15:17] = True, [1.0, 2.0]
+    touching[20], force[20] = True, 0.01
+    touching[30:32], force[30:32] = True, 0.5
+    mid = np.stack([0.001 * np.arange(n), np.full(n, 25.0)])
+    pair = np.bincount(tooth, weights=force, minlength=8)
+    out = contact_zones(vertices, touching, force, tooth, mid, pair)
+    assert RESOLVED_FACETS == TIP_RESOLVED_FACETS == 10
+    assert out["contact_zones"] == 3
+    bad = out["contact_zones_unresolved"]
+    assert [(z["tooth"], z["facets"]) for z in bad] == [(3, 2), (7, 2)]          # largest force first
+    assert np.allclose([z["force_N"] for z in bad], [3.0, 1.0])
+    assert np.isclose(bad[0]["r_mm"], np.hypot(0.016, 25.0))                     # its most loaded facet
+    assert np.isclose(out["force_unresolved_N"], 4.0)
+    assert np.isclose(out["force_unresolved_share"], 4.0 / force.sum())
+    # reorder the facets: the zones are the same (connectivity, not array order)
+    perm = np.random.default_rng(0).permutation(n)
+    out2 = contact_zones(vertices[:, perm], touching[perm], force[perm], tooth[perm], mid[:, perm], pair)
+    assert out2["contact_zones_unresolved"] == bad
+    none = contact_zones(vertices, np.zeros(n, bool), force * 0, tooth, mid, pair * 0)
+    assert none["contact_zones"] == 0 and none["contact_zones_unresolved"] == []

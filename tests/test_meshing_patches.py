@@ -153,3 +153,82 @@ def test_resolved_cores_refine_only_the_surface(case, rings, tmp_path):
     g, a = sizes.growth, math.sqrt(3) / 4
     est = 2 * n * (2 * r / (a * g * h) + math.pi / (a * g**2) * math.log(r / h))
     assert 0 < added < 2 * est, (added, est)
+
+
+def test_flank_gaps_against_dense_polygon_distance(case, rings):
+    """The closest flank point of every tooth side (0.5 µm sampling) against a brute force: the
+    same flank pieces sampled every 0.25 µm, placed by the assembly poses, and shapely's signed
+    distance to a 0.2 µm polygon of the CS tooth space; the least clearance agrees within 2 nm
+    (the clearance varies as s²/2R near its minimum, R ≥ the 0.03 mm tip round: ≤ 1 nm for the
+    0.25 µm sampling offset, plus the polygon's 0.2 nm sagitta), and the point returned lies on the
+    FS flank and is the CS point's distance away from it once assembled."""
+    from meshing.chain import closest_on_chain
+    from meshing.patches import flank_gaps
+
+    fs, cs = rings
+    ref, on_cs, gap = flank_gaps(case, fs, cs)
+    assert ref.shape == on_cs.shape == (fs.zf, 2, 2) and gap.shape == (fs.zf, 2)
+    right = sample_chain(tuple(fs.right()[:-1]), 0.00025) - [0.0, fs.r_m]
+    beta, p = assembly_poses(case, fs.zf)
+    chain = sample_chain(cs.pieces, 0.0002)
+    poly = shapely.Polygon(np.vstack([[0.0, 0.0], chain]))
+    line = shapely.LineString(chain)
+    pitch = 2 * math.pi / cs.zc
+    checked = 0
+    for k in list(range(0, 24)) + list(range(fs.zf - 24, fs.zf)):
+        for side, q in enumerate((right, right * [-1.0, 1.0])):
+            if abs(gap[k, side]) > 0.05:
+                continue
+            c, s = math.cos(beta[k]), math.sin(beta[k])
+            g = np.stack([c * q[:, 0] + s * q[:, 1], -s * q[:, 0] + c * q[:, 1]], -1) + p[k]
+            th = np.rint(polar_angle(g) / pitch) * pitch
+            loc = np.stack([rot(-t, x) for t, x in zip(th, g)])
+            d = shapely.distance(line, shapely.points(loc))
+            signed = np.where(shapely.contains_xy(poly, loc[:, 0], loc[:, 1]), -d, d)
+            assert abs(signed.max() - gap[k, side]) < 2e-6, (k, side, signed.max(), gap[k, side])
+            checked += 1
+    assert checked >= 20
+    _, d_fs = closest_on_chain([lp.piece for lp in fs.ring()], ref.reshape(-1, 2))
+    assert np.abs(d_fs).max() < 1e-9                               # on the FS outline (reference)
+
+
+def test_flank_cores_go_where_tips_do_not_and_refine_the_surface(case, rings, tmp_path):
+    """Flank cores (fixture CS, coarse, h_flank_core = 2 µm on flank points within 12 µm): one per
+    tooth side whose closest flank point is near, after the tip cores (nested where that point is
+    at the tip); each FS core centre on the FS outline, each CS one on the CS outline; every
+    outline facet within a flank core (less one size) is no longer than h_flank_core (5 %, as
+    above), and within a tip core no longer than h_tip (the finer size wins)."""
+    from meshing.chain import closest_on_chain
+    from meshing.patches import flank_gaps
+
+    fs, cs = rings
+    mk = dataclasses.replace(case.mesh, h_tip=0.001, tip_core_gap_um=12.0, tip_core_radius=0.012,
+                             h_flank_core=0.002, flank_core_gap_um=12.0, flank_core_radius=0.02)
+    c2 = dataclasses.replace(case, mesh=mk)
+    sizes = sizes_for(c2, fs.root_fillet.length, "coarse")
+    pt = tip_contact_patches(c2, fs, cs, sizes)
+    _, _, tgap = tip_gaps(c2, fs, cs)
+    _, _, fgap = flank_gaps(c2, fs, cs)
+    tip = np.abs(tgap) <= 12e-3
+    want = np.abs(fgap) <= 12e-3
+    nt = pt["n_tip_cores"]
+    assert nt == tip.sum() and len(pt["fs_surface"]) - nt == len(pt["cs_surface"]) - nt == want.sum() > 0
+    fc = np.array([c[:2] for c in pt["fs_surface"][nt:]])
+    cc = np.array([c[:2] for c in pt["cs_surface"][nt:]])
+    assert all(c[2:] == (0.02, 0.002) for c in pt["fs_surface"][nt:])
+    assert np.abs(closest_on_chain([lp.piece for lp in fs.ring()], fc)[1]).max() < 1e-9
+    assert np.abs(closest_on_chain([lp.piece for lp in cs.ring()], cc)[1]).max() < 1e-9
+    s = mesh_design(c2, fixture_tooth_space(case, gap=GAP), tmp_path, "fixture", "coarse", pictures=False)
+    assert s["flank_contact_cores"]["count"] == want.sum() and s["tip_contact_cores"]["count"] == nt
+    m, _ = load(tmp_path / "model.msh")
+    h, r = 0.002, 0.02
+    for body, groups, c in (("fs", ("fs_flanks", "fs_tips"), fc), ("cs", ("cs_flanks", "cs_fillets", "cs_bottoms"), cc)):
+        f = m.facets[:, np.concatenate([m.boundaries[gp] for gp in groups])]
+        mid = 0.5 * (m.p[:, f[0]] + m.p[:, f[1]]).T
+        L = np.linalg.norm(m.p[:, f[0]] - m.p[:, f[1]], axis=0)
+        inside = np.min(np.linalg.norm(mid[:, None, :] - c[None], axis=-1), axis=1) < r - h
+        assert inside.sum() >= len(c) * (r / h)
+        assert L[inside].max() <= 1.05 * h, (body, L[inside].max(), h)
+        t = np.array([c[:2] for c in pt[body + "_surface"][:nt]])
+        in_tip = np.min(np.linalg.norm(mid[:, None, :] - t[None], axis=-1), axis=1) < 0.012 - 0.001
+        assert in_tip.sum() > 0 and L[in_tip].max() <= 1.05 * 0.001, (body, L[in_tip].max())

@@ -111,3 +111,52 @@ def test_shipped_studies_are_valid():
     assert any(f.stem == "w0_sweep" for f in files) and len(files) >= 2
     for f in files:
         assert len(load_study(f).variants) >= 2
+
+
+def _hold(lock_dir, out, nbytes, ram):
+    """Enter the large-FEA slot, record (start, end, held) and sleep inside it."""
+    from pipeline.study import large_fea_slot
+
+    with large_fea_slot(nbytes, ram=ram, lock_dir=lock_dir) as held:
+        t0 = time.time()
+        time.sleep(0.4)
+        Path(out).write_text(json.dumps([t0, time.time(), held]))
+
+
+def test_large_fea_slot_serialises_only_large_variants(tmp_path):
+    """Two processes asking for an FEA larger than LARGE_SHARE of the RAM run one after the other
+    (their intervals inside the slot do not overlap); two small ones run at once."""
+    import multiprocessing as mp
+
+    from pipeline.study import LARGE_SHARE
+
+    ram = 1e10
+    for nbytes, large in ((0.6 * ram, True), (0.9 * LARGE_SHARE * ram, False)):
+        outs = [tmp_path / f"{large}-{k}.json" for k in range(2)]
+        ps = [mp.get_context("fork").Process(target=_hold, args=(str(tmp_path), str(o), nbytes, ram))
+              for o in outs]
+        for p in ps:
+            p.start()
+        for p in ps:
+            p.join(10)
+            assert p.exitcode == 0
+        (a0, a1, ha), (b0, b1, hb) = sorted(json.loads(o.read_text()) for o in outs)
+        assert ha is hb is large
+        assert (b0 >= a1) if large else (b0 < a1)
+
+
+def test_fea_memory_estimate_counts_p2_dofs(tmp_path):
+    """The DOF count behind the memory estimate, 2·(2V + T) per body, against the real P2 basis of
+    a gmsh annulus (V − E + T = 0 for a ring: exact) and of a rectangle (= 1: two DOFs over)."""
+    from fem import meshes
+    from pipeline.study import BYTES_PER_DOF, fea_memory_bytes
+
+    for m, extra in ((meshes.ring(10.0, 12.0, 0.5), 0), (meshes.rectangle(2.0, 1.0, 0.3), 2)):
+        V, T = m.mesh.nvertices, m.mesh.nelements
+        assert 2 * (2 * V + T) == m.ndof + extra
+    q = tmp_path / "c" / "precise" / "mesh"
+    q.mkdir(parents=True)
+    q.joinpath("quality.json").write_text(json.dumps({"bodies": {
+        "fs": {"nodes": 10, "elements": 16}, "cs": {"nodes": 20, "elements": 30}, "cam": {"nodes": 9, "elements": 9}}}))
+    assert fea_memory_bytes(tmp_path, "c", ["precise"]) == BYTES_PER_DOF * (2 * (20 + 16) + 2 * (40 + 30))
+    assert fea_memory_bytes(tmp_path, "c", ["precise", "approximate"]) == 0.0   # a mesh missing: no estimate
