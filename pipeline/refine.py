@@ -1,9 +1,9 @@
 """Second FEA pass with the mesh refined around the contact patches of a first pass.
 
-The default mesh resolves the root fillets, the load sharing (a-priori tip patches of
-``meshing.patches``, 6 µm) and the tip contacts within 3 µm of the CS at assembly (resolved cores,
-0.2 µm; ``fem.tips`` lists any loaded tip contact it does not resolve). This diagnostic pass refines
-further, only where the first pass found pressure — e.g. tips that close only under a larger torque:
+The default mesh resolves the root fillets and, with the a-priori cores of ``meshing.patches``, the
+tips within 3 µm of the CS at assembly (0.2 µm) and each flank's closest point within 3 µm (1 µm);
+``fem.resolution`` lists every loaded contact zone it does not resolve. This diagnostic pass refines
+further, only where the first pass found pressure — e.g. contacts that close only under a larger torque:
 
 1. from ``<out>/<case>/<method>/fea/load.vtu`` take the FS flank nodes with contact pressure > 0,
    grouped by FS tooth and flank side; each group is a patch: centre and radius of its points in
