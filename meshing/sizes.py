@@ -21,7 +21,7 @@ from casefile import Case
 # resolved tip-contact cores of meshing.patches, ≈ b/10 of dca160's tip contacts; 0: none — coarse
 # leaves the tip contacts unresolved, fem/tips.py lists them), h_flank_core (mm, on the surface of the
 # resolved flank-contact cores: at 1 µm the lightest flank contacts counted as loaded, ~1 N with
-# b ≈ 2–3 µm, span 4–9 facets and the 5–90 N ones 12–99 on dca160; the fine level halves it)
+# b ≈ 2–3 µm, and those up to 16 N span 4–9 facets, the 37–91 N ones 12–99 on dca160; fine halves it)
 LEVELS = {
     "coarse": dict(h_flank=0.05, fillet_div=1, h_tooth=0.10, rim_div=4, h_cs_max=1.2, h_cam=1.5, sag_um=0.5,
                    h_patch=0.012, h_tip=0.0, h_flank_core=0.0),
