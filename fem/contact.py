@@ -87,6 +87,7 @@ class ContactPair:
     min_opposition: float = 0.2
     enabled: bool = True
     curvature_tangent: bool = False
+    pressure_modulus: float = 0.0  # E* of the pressure-error check (MPa; 0: off), see pressure_error
     lam: np.ndarray = field(default=None)
     candidate: np.ndarray = field(default=None)
 
@@ -260,6 +261,30 @@ class ContactPair:
     def uzawa(self, st: ContactState) -> None:
         """Λ ← P at every slave node (multipliers of the next Newton solve)."""
         self.lam = st.pn.copy()
+
+    @property
+    def h_node(self) -> np.ndarray:
+        """(nn,) slave length (mm) carried by each multiplier node: D_j / thickness."""
+        return self.D / self.thickness
+
+    def pressure_error(self, st: ContactState) -> float:
+        """Pressure that the remaining penetration stands for, relative to the pair's peak pressure:
+        max_j (E*·δ_j / h_j) / max_j P_j over the active nodes, δ_j = max(0, −ĝ_j), E* =
+        ``pressure_modulus`` (0: not checked, returns 0).
+
+        E*/h_j is the stiffness of closing a gap over one slave facet, an upper bound of a resolved
+        contact's own stiffness E*/a (a: half-width ≥ several facets), so the bound holds for the
+        contact's pressure. The absolute penetration bound does not: a penetration δ widens a Hertz
+        contact as a² → a² + 2Rδ, so at δ = 0.05 µm on dca160's 0.03 mm tip round (a ≈ 1.6 µm) the
+        peak pressure falls by about a third (measured on the precise design: 1791 MPa at 0.047 µm
+        against 2913 MPa with this check met, docs/fem.md)."""
+        if self.pressure_modulus <= 0.0:
+            return 0.0
+        act = st.node_ok & (st.pn > 0)
+        if not act.any():
+            return 0.0
+        pen = np.maximum(0.0, -st.gn[act])
+        return float(np.max(self.pressure_modulus * pen / self.h_node[act]) / np.max(st.pn[act]))
 
     def open_pressure(self, st: ContactState) -> float:
         """Largest gap (mm) at a node that carries pressure (complementarity violation)."""

@@ -98,7 +98,10 @@ class GearFEA:
                          Surface.from_model(model, CS_MASTER), f.face_width, model.ndof,
                          eps=f.penalty_factor * E / case.gear.m, search_radius=0.25 * case.gear.m,
                          enabled=False)
+        # flanks: the pressure-error check (solver docstring) with E* of the two plane-stress bodies
+        fl.pressure_modulus = 1.0 / (1.0 / f.E_fs + 1.0 / f.E_cs)
         settings = Settings(rtol=f.newton_rtol, max_penetration=f.max_penetration_um * 1e-3,
+                            pressure_rtol=f.pressure_rtol,
                             max_newton=f.newton_max_iter, max_cutbacks=f.max_cutbacks)
         th = dm.extra["theta_cs"]
         k_scale = E * f.face_width * case.r_p**2  # N·mm/rad: order of the ring's torsional stiffness

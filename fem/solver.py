@@ -8,8 +8,11 @@ C_q q + t·C u_D = 0, with u = T q + t·u_D, by Newton on the saddle system
 
 (consistent tangent, active set re-evaluated every iteration, backtracking line search on the
 residual norm). Around Newton, Uzawa updates of the contact multipliers (λ ← p) run until the
-largest penetration is below ``max_penetration``; if an update does not at least halve the
-penetration, the penalty is raised ×10 (adaptive penalty). An increment that fails is halved and
+largest penetration (and any pressurised gap) is below ``max_penetration`` and, on pairs that
+check it, the pressure the remaining penetration stands for is at most ``pressure_rtol`` of the
+pair's peak pressure (``ContactPair.pressure_error``); a pair whose violation
+max(penetration/max_penetration, pressure error/pressure_rtol) does not at least halve in an
+update gets its penalty raised ×10 (adaptive penalty). An increment that fails is halved and
 retried up to ``max_cutbacks`` times; then :class:`StepFailed` is raised with the residual history.
 """
 from __future__ import annotations
@@ -63,6 +66,7 @@ class Settings:
     max_cutbacks: int = 4
     line_search: int = 6
     uzawa_rtol: float = 1e-5  # Newton tolerance of the intermediate Uzawa passes
+    pressure_rtol: float = 0.01  # pressure error of the remaining penetration / the pair's peak pressure
 
 
 @dataclass
@@ -316,44 +320,52 @@ class Problem:
                 side = 1
         return a
 
-    def _penetration(self):
-        """Contact states at the current u and the largest penetration over all pairs (mm)."""
-        st = self.states(self.u())
-        return st, max([p.penetration(x) for p, x in zip(self.pairs, st)] + [0.0])
-
     def increment(self, f_ext: np.ndarray, rec: dict) -> bool:
-        """Newton + Uzawa at fixed load until residual and penetration are converged."""
+        """Newton + Uzawa at fixed load until residual, penetration and multipliers are converged."""
         s = self.settings
-        pen_prev = np.inf
+        v_prev = np.full(len(self.pairs), np.inf)
         rec["penetration_mm"] = []
         loose = max(s.rtol, s.uzawa_rtol)
         for k in range(s.max_uzawa):
-            # the multipliers of this pass are provisional unless the penetration already meets its
-            # target: solve to the loose tolerance first, to the full one only when it does
+            # the multipliers of this pass are provisional unless they already meet their targets:
+            # solve to the loose tolerance first, to the full one only when they do
             if not self.newton(f_ext, rec, rtol=loose):
                 return False
-            st, pen = self._penetration()
-            if pen <= s.max_penetration and loose > s.rtol:
+            st, v = self._violations()
+            if v.max(initial=0.0) <= 1.0 and loose > s.rtol:
                 if not self.newton(f_ext, rec):
                     return False
-                st, pen = self._penetration()
+                st, v = self._violations()
+            pen = max([p.penetration(x) for p, x in zip(self.pairs, st)] + [0.0])
             # complementarity as well as penetration: multipliers carried from the previous
             # increment can hold pressure on a gap that has opened since
             opn = max([p.open_pressure(x) for p, x in zip(self.pairs, st)] + [0.0])
+            dp = max([p.pressure_error(x) for p, x in zip(self.pairs, st)] + [0.0])
             rec["penetration_mm"].append(pen)
             rec.setdefault("open_gap_mm", []).append(opn)
+            rec.setdefault("pressure_error", []).append(dp)
             rec["uzawa"] = k + 1
-            viol = max(pen, opn)
-            if viol <= s.max_penetration:
+            if v.max(initial=0.0) <= 1.0:
                 return True
-            for p, x in zip(self.pairs, st):
+            for i, (p, x) in enumerate(zip(self.pairs, st)):
                 p.uzawa(x)
-                if viol > 0.5 * pen_prev:
+                if 1.0 < v[i] > 0.5 * v_prev[i]:
                     p.eps = p.eps * 10.0
-            pen_prev = viol
-        rec["reason"] = (f"penetration {pen:.3e} mm or pressurised gap {opn:.3e} mm > {s.max_penetration:.3e} mm "
+            v_prev = v
+        rec["reason"] = (f"penetration {pen:.3e} mm or pressurised gap {opn:.3e} mm > {s.max_penetration:.3e} mm, "
+                         f"or pressure error {dp:.3g} > {s.pressure_rtol:.3g} of the peak, "
                          f"after {s.max_uzawa} Uzawa updates")
         return False
+
+    def _violations(self):
+        """Contact states at the current u and each pair's normalised violation
+        max(penetration, pressurised gap)/max_penetration ∨ pressure error/pressure_rtol (≤ 1: met)."""
+        s = self.settings
+        st = self.states(self.u())
+        v = np.array([max(max(p.penetration(x), p.open_pressure(x)) / s.max_penetration,
+                          p.pressure_error(x) / s.pressure_rtol) if p.enabled else 0.0
+                      for p, x in zip(self.pairs, st)])
+        return st, v
 
     # ------------------------------------------------------------------ a step
     def run_step(self, step: Step) -> list[dict]:

@@ -20,7 +20,8 @@ def test_fea_defaults_from_the_spec():
 
 
 @pytest.mark.parametrize("key,value", [("cs_model", "soft"), ("nu_fs", 0.5), ("torque", -1.0),
-                                       ("max_penetration_um", 0.0), ("assembly_increments", 0),
+                                       ("max_penetration_um", 0.0), ("pressure_rtol", 0.0), ("pressure_rtol", 0.6),
+                                       ("assembly_increments", 0),
                                        ("E_cs", "206000")])
 def test_fea_bad_values_name_key_value_rule(key, value):
     raw = _raw()
