@@ -221,6 +221,8 @@ class GearFEA:
             "torque_applied_Nmm": float(torque_nmm),
             "torque_balance_rel": (float(abs(m_teeth - torque_nmm) / torque_nmm) if torque_nmm else None),
             "max_penetration_um": 1e3 * max(self.cam.penetration(st_cam), self.flanks.penetration(st_fl)),
+            # pressure the flanks' remaining penetration stands for / their peak (bound fea.pressure_rtol)
+            "flank_pressure_error": self.flanks.pressure_error(st_fl),
             "cam_total_force_N": float(np.sum(self.cam.w * st_cam.p)),
             "cam_peak_pressure_MPa": float(st_cam.p.max()),
             "cam_resultant_N": self.cam.force_vector(st_cam).tolist(),

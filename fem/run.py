@@ -43,6 +43,7 @@ def headline(m: dict) -> dict:
         "tip_clearance_min_um": m["tip_clearance_minor_axis"]["min_um"],
         "torque_balance_rel": c["torque_balance_rel"],
         "max_penetration_um": c["max_penetration_um"],
+        "flank_pressure_error": c.get("flank_pressure_error"),
         "tip_hertz_p0_max": c.get("tip_hertz_p0_max_MPa"),
     }
 

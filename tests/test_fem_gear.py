@@ -47,6 +47,7 @@ def test_gear_equilibrium_and_penetration():
     c = m["contact"]
     assert c["torque_balance_rel"] < 1e-3
     assert c["max_penetration_um"] <= case.fea.max_penetration_um
+    assert c["flank_pressure_error"] <= case.fea.pressure_rtol
     assert c["loaded_pairs"] >= 2
     r = m["reactions"]
     F = c["cam_total_force_N"]

@@ -44,3 +44,6 @@ def test_coarse_dca160_matches_golden(tmp_path):
     if with_fea:  # the invariants behind the residual metrics, for both designs
         for d in ("precise", "approximate"):
             assert new[d]["torque_balance_rel"] < 1e-3 and new[d]["max_penetration_um"] <= 0.05
+            (f,) = (tmp_path / "results").glob(f"*/{d}/fea/summary.json")
+            for step in ("assembly", "load"):   # the flanks' pressure-error bound, fea.pressure_rtol
+                assert json.loads(f.read_text())["steps"][step]["metrics"]["flank_pressure_error"] <= 0.01
