@@ -139,8 +139,8 @@ class FEA:
                        lambda v: v in ("elastic", "rigid"), default="elastic")
     max_penetration_um: float = _f(float, "must lie in (0, 1] µm (max contact penetration at convergence)",
                                    lambda v: 0 < v <= 1, default=0.05)
-    pressure_rtol: float = _f(float, "must lie in (0, 0.5] (largest Uzawa pressure update accepted at "
-                              "convergence, relative to the pair's peak pressure)",
+    pressure_rtol: float = _f(float, "must lie in (0, 0.5] (flank contact: pressure error E*·δ/h of the "
+                              "penetration left at convergence, relative to the peak pressure)",
                               lambda v: 0 < v <= 0.5, default=0.01)
     # one increment each by default: frictionless linear elasticity is path-independent up to the
     # contact tolerance (coarse dca160: 1 vs 4 cam-growth increments agree to 1e-9; 1 vs 2 torque
