@@ -37,7 +37,7 @@ from .constraints import ConstraintBuilder, mean_motion_rows
 from .contact import ContactPair
 from .material import Material
 from .model import Model, load_msh
-from .hertz import tip_round_contacts
+from .hertz import e_star_plane_stress, tip_round_contacts
 from .tips import tip_zones
 from .resolution import contact_zones
 from .recovery import facet_trace, nodal_stress, principal, von_mises
@@ -99,7 +99,7 @@ class GearFEA:
                          eps=f.penalty_factor * E / case.gear.m, search_radius=0.25 * case.gear.m,
                          enabled=False)
         # flanks: the pressure-error check (solver docstring) with E* of the two plane-stress bodies
-        fl.pressure_modulus = 1.0 / (1.0 / f.E_fs + 1.0 / f.E_cs)
+        fl.pressure_modulus = e_star_plane_stress(f.E_fs, f.E_cs if f.cs_model == "elastic" else math.inf)
         settings = Settings(rtol=f.newton_rtol, max_penetration=f.max_penetration_um * 1e-3,
                             pressure_rtol=f.pressure_rtol,
                             max_newton=f.newton_max_iter, max_cutbacks=f.max_cutbacks)
