@@ -9,6 +9,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import functools
+import hashlib
 import io
 import json
 import os
@@ -41,6 +42,26 @@ def code_version() -> str:
     return "0.1.0+nogit"
 
 
+SOURCE_PACKAGES = ("casefile", "conjugate", "meshing", "fem", "pipeline")
+
+
+def source_hash(root: Path = ROOT) -> str:
+    """SHA-256 (first 16 hex digits) of the code that computes results: every ``*.py`` under the
+    source packages (``casefile``, ``conjugate``, ``meshing``, ``fem``, ``pipeline``) and the pinned
+    ``requirements.lock``, path and content, in sorted path order.
+
+    Unlike :func:`code_version` (a git description, which every commit changes) it does not move
+    when only the README, the docs, the tests or a case file change, so a study's cache survives
+    a documentation commit and is invalidated by exactly the changes that can change a number."""
+    h = hashlib.sha256()
+    files = sorted(p for pkg in SOURCE_PACKAGES for p in (Path(root) / pkg).rglob("*.py"))
+    files += [Path(root) / "requirements.lock"] if (Path(root) / "requirements.lock").is_file() else []
+    for p in files:
+        rel = p.relative_to(root).as_posix()
+        h.update(rel.encode() + b"\0" + p.read_bytes() + b"\0")
+    return h.hexdigest()[:16]
+
+
 @functools.lru_cache(maxsize=1)
 def library_versions() -> dict[str, str]:
     vers = {"python": platform.python_version()}
@@ -59,6 +80,7 @@ def provenance(case: Case) -> dict[str, Any]:
         "case_hash": case_hash(case),
         "case": case_to_dict(case),
         "code_version": code_version(),
+        "source_hash": source_hash(),
         "libraries": library_versions(),
     }
 

@@ -45,7 +45,7 @@ from pathlib import Path
 from typing import Any
 
 from casefile import CaseError, case_to_dict, load_case_dict
-from casefile.output import code_version, provenance, write_csv, write_json, write_text
+from casefile.output import code_version, provenance, source_hash, write_csv, write_json, write_text
 
 from . import stages as stage_mod
 
@@ -133,10 +133,11 @@ def load_study(path: str | Path, cases_dir: str | Path = ROOT / "cases") -> Stud
 
 
 def variant_key(case, stages) -> str:
-    """Content hash of the resolved case (without its name), the stages and the code version."""
+    """Content hash of the resolved case (without its name), the stages and the source code
+    (:func:`casefile.output.source_hash`: a commit that changes only docs or tests keeps the cache)."""
     d = case_to_dict(case)
     d.pop("name", None)
-    blob = json.dumps({"case": d, "stages": list(stages), "code": code_version()}, sort_keys=True)
+    blob = json.dumps({"case": d, "stages": list(stages), "code": source_hash()}, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:20]
 
 
@@ -309,6 +310,7 @@ def write_study(study: Study, results: dict[int, dict], outdir: Path, seconds: f
                "n_ok": len(study.variants) - len(failed), "n_failed": len(failed),
                "n_cached": sum(bool(results[v.index].get("cached")) for v in study.variants),
                "failed": failed, "seconds": seconds, "code_version": code_version(),
+               "source_hash": source_hash(),
                "variants": [{"index": v.index, "key": v.key, "overrides": v.overrides} for v in study.variants]}
     try:
         plot_study(rows, study, outdir)

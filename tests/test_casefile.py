@@ -105,3 +105,28 @@ def test_hash_is_stable_and_sensitive():
     b = load_case_dict(variant(lambda d: None))
     c = load_case_dict(variant(setk("dca", "sp", 0.6101)))
     assert case_hash(a) == case_hash(b) != case_hash(c)
+
+
+def test_source_hash_moves_with_code_only(tmp_path):
+    """The study cache key's code part: a copy of the source packages hashes like the checkout;
+    editing a README, a test or a case file keeps it, editing one source line changes it."""
+    import shutil
+
+    from casefile.output import SOURCE_PACKAGES, source_hash
+
+    for pkg in SOURCE_PACKAGES:
+        shutil.copytree(ROOT / pkg, tmp_path / pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copy(ROOT / "requirements.lock", tmp_path / "requirements.lock")
+    h0 = source_hash(tmp_path)
+    assert h0 == source_hash(ROOT) and len(h0) == 16
+    (tmp_path / "README.md").write_text("docs only\n")
+    (tmp_path / "tests").mkdir()
+    (tmp_path / "tests" / "test_x.py").write_text("def test_x():\n    pass\n")
+    (tmp_path / "cases").mkdir()
+    (tmp_path / "cases" / "x.toml").write_text('name = "x"\n')
+    assert source_hash(tmp_path) == h0
+    f = tmp_path / "fem" / "contact.py"
+    f.write_text(f.read_text() + "\n# one more line\n")
+    assert source_hash(tmp_path) != h0
+    f.unlink()
+    assert source_hash(tmp_path) != h0
