@@ -1,7 +1,8 @@
 """``bench(case_path) -> dict``: meshing time and element counts per level (called by ``make bench``).
 
-For each level, the precise design's three bodies are built and meshed once in a temporary
-directory (gmsh only, then the statistics), and the FS, CS and cam element counts reported.
+For each level, the precise design's three bodies are meshed once in a temporary directory by the
+mesh stage's own function (contact patches and cores included, so the time is the production
+mesh's), and the FS, CS and cam element counts reported.
 The CS tooth space is read from ``results/<case>/precise/cs_profile.json`` when it exists and
 matches the case, else built in-process from the conjugate solver and the arc fit.
 """
@@ -33,33 +34,27 @@ def _tooth_space(case, method: str):
 
 
 def bench(case_path: str, levels: tuple[str, ...] = ("coarse", "default", "fine"), method: str = "precise") -> dict:
-    from .build import cam_points, engaged_predicate, prepare
-    from .loader import load
-    from .model import build_and_mesh
-    from .quality import body_stats
-    from .sizes import sizes_for
+    """Mesh the design once per level with :func:`meshing.build.mesh_design`, the function the mesh
+    stage runs (tip-contact patches, tip and flank cores, quality checks, statistics; no pictures),
+    in a temporary directory; report its timings and the element and node counts per body."""
+    from .build import mesh_design
 
     case = load_case(case_path)
     ts, src = _tooth_space(case, method)
-    t0 = time.perf_counter()
-    fs, cs, _ = prepare(case, ts)
-    t_checks = time.perf_counter() - t0
-    out = {"case": case.name, "method": method, "cs_profile": src, "checks_s": t_checks, "levels": {}}
+    out = {"case": case.name, "method": method, "cs_profile": src, "levels": {}}
     with tempfile.TemporaryDirectory() as tmp:
         for lv in levels:
-            sizes = sizes_for(case, fs.root_fillet.length, lv)
-            path = Path(tmp) / f"{lv}.msh"
-            t1 = time.perf_counter()
-            build_and_mesh(str(path), fs.ring(), fs.r_bore, cs.ring(), cs.outer_radius, cam_points(case, sizes.sag),
-                           sizes, engaged_predicate(case))
-            t2 = time.perf_counter()
-            mesh, _ = load(path)
-            stats = {b: body_stats(mesh, b) for b in ("fs", "cs", "cam")}
+            t0 = time.perf_counter()
+            q = mesh_design(case, ts, Path(tmp) / lv, method, lv, pictures=False)
+            wall = time.perf_counter() - t0
+            b = q["bodies"]
             out["levels"][lv] = {
-                "gmsh_s": t2 - t1, "load_and_stats_s": time.perf_counter() - t2,
-                "elements": {b: s["elements"] for b, s in stats.items()},
-                "nodes": {b: s["nodes"] for b, s in stats.items()},
-                "min_angle_deg": {b: s["min_angle_deg"] for b, s in stats.items()},
+                "gmsh_s": q["timings_s"]["gmsh"], "checks_s": q["timings_s"]["checks"],
+                "statistics_s": q["timings_s"]["statistics"], "wall_s": wall,
+                "elements": {k: v["elements"] for k, v in b.items()},
+                "nodes": {k: v["nodes"] for k, v in b.items()},
+                "min_angle_deg": {k: v["min_angle_deg"] for k, v in b.items()},
+                "tip_cores": q["tip_contact_cores"]["count"], "flank_cores": q["flank_contact_cores"]["count"],
                 "target_default_s": 10.0 if lv == "default" else None,
             }
     return out

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from casefile import load_case
-from casefile.output import library_versions, code_version, write_json
+from casefile.output import library_versions, code_version, source_hash, write_json
 
 
 def _best_of(fn, repeat: int = 3) -> tuple[float, object]:
@@ -86,7 +86,8 @@ def main(argv=None) -> int:
                     help="include the FEA and the end-to-end run (~9 and ~6 min on 2 cores)")
     ap.add_argument("--out", default="results/bench.json")
     args = ap.parse_args(argv)
-    report = {"case": args.case, "code_version": code_version(), "libraries": library_versions()}
+    report = {"case": args.case, "code_version": code_version(), "source_hash": source_hash(),
+              "libraries": library_versions()}
     for name, spec in STAGES:
         if args.only and name not in args.only:
             continue
