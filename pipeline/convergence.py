@@ -85,7 +85,8 @@ def level_row(summary: dict, h_flank_mm: float | None = None) -> dict[str, Any]:
             "loaded_pairs": d["contact"]["loaded_pairs"],
             "stiffness_nm_per_arcmin": summary["steps"]["load"]["metrics"]["torsional_stiffness_nm_per_arcmin"],
             "_root_s1": s1,
-            "seconds": summary["timings_s"]["total_s"]}
+            "seconds": summary["timings_s"]["total_s"],
+            "code_version": summary.get("code_version")}
 
 
 def convergence(rows: dict[str, dict[str, dict]]) -> dict[str, Any]:
@@ -147,6 +148,7 @@ TABLE_ROWS = (
     ("loaded_pairs", "loaded pairs", "{}"),
     ("stiffness_nm_per_arcmin", "torsional stiffness (N·m/arcmin)", "{:.2f}"),
     ("seconds", "FEA wall time (s)", "{:.0f}"),
+    ("code_version", "code version of the run", "`{}`"),
 )
 
 
