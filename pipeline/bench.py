@@ -83,7 +83,7 @@ def main(argv=None) -> int:
     ap.add_argument("--case", default="cases/dca160.toml")
     ap.add_argument("--only", action="append", help="stage(s) to run")
     ap.add_argument("--all", action="store_true",
-                    help="include the FEA and the end-to-end run (~9 and ~6 min on 2 cores)")
+                    help="include the FEA and the end-to-end run (~35 min each at the default mesh)")
     ap.add_argument("--out", default="results/bench.json")
     args = ap.parse_args(argv)
     report = {"case": args.case, "code_version": code_version(), "source_hash": source_hash(),
