@@ -21,13 +21,16 @@ from casefile import Case
 # resolved tip-contact cores of meshing.patches, ≈ b/10 of dca160's tip contacts; 0: none — coarse
 # leaves the tip contacts unresolved, fem/tips.py lists them), h_flank_core (mm, on the surface of the
 # resolved flank-contact cores: at 1 µm the lightest flank contacts counted as loaded, ~1 N with
-# b ≈ 2–3 µm, and those up to 16 N span 4–9 facets, the 37–91 N ones 12–99 on dca160; fine halves it)
+# b ≈ 2–3 µm, and those up to 16 N span 4–9 facets, the 37–91 N ones 12–99 on dca160; fine halves it).
+# fillet_div 12 / 18 (≈ 1.35 / 0.9 µm on dca160's 16 µm fillet): the peak root stress sits low in the
+# fillet beside the 5.9 µm root land; a sweep of mesh.h_fillet at default converged from 2.7 µm down
+# (1.35 vs 0.9 µm: ≤ 0.46 % over the loaded teeth), while 3–4 elements (5.4 / 4.05 µm) scattered ±3 %.
 LEVELS = {
     "coarse": dict(h_flank=0.05, fillet_div=1, h_tooth=0.10, rim_div=4, h_cs_max=1.2, h_cam=1.5, sag_um=0.5,
                    h_patch=0.012, h_tip=0.0, h_flank_core=0.0),
-    "default": dict(h_flank=0.025, fillet_div=3, h_tooth=0.06, rim_div=5, h_cs_max=0.8, h_cam=1.0,
+    "default": dict(h_flank=0.025, fillet_div=12, h_tooth=0.06, rim_div=5, h_cs_max=0.8, h_cam=1.0,
                     sag_um=0.1, h_patch=0.006, h_tip=0.0002, h_flank_core=0.001),
-    "fine": dict(h_flank=0.012, fillet_div=4, h_tooth=0.04, rim_div=7, h_cs_max=0.5, h_cam=0.8, sag_um=0.03,
+    "fine": dict(h_flank=0.012, fillet_div=18, h_tooth=0.04, rim_div=7, h_cs_max=0.5, h_cam=0.8, sag_um=0.03,
                  h_patch=0.003, h_tip=0.0001, h_flank_core=0.0005),
 }
 FAR_SAG = 4.0     # sagitta factor on the flanks outside the engagement sectors
