@@ -270,6 +270,8 @@ def test_sizes_levels_and_overrides(case):
     L = fs_tooth(case).root_fillet.length
     s = {lv: sizes_for(case, L, lv) for lv in ("coarse", "default", "fine")}
     assert s["coarse"].h_flank > s["default"].h_flank > s["fine"].h_flank
+    assert s["coarse"].h_fillet > s["default"].h_fillet > s["fine"].h_fillet
+    assert s["fine"].h_fillet < 1e-3             # ≈ 1 µm or less: the root-stress convergence needs it
     assert all(x.h_rim <= case.gear.t / 4 for x in s.values())
     o = sizes_for(_with("mesh", h_flank=0.01, h_rim=1.0, sag_um=0.2), L)
     assert o.h_flank == 0.01 and o.h_rim == case.gear.t / 4 and o.sag == pytest.approx(2e-4)

@@ -124,6 +124,35 @@ def test_refined_where_engaged(case, default_mesh):
     assert np.median(outside) > 1.3 * np.median(inside)
 
 
+def test_engaged_fillets_resolved(case, default_mesh):
+    """The engaged FS root fillets carry facets of h_fillet (≈ 1.35 µm at default: the root-stress
+    peak sits low in the 16 µm fillet, and 3–4 elements along it scattered the most loaded tooth's
+    root σ1 by ±3 %, docs/fem.md "Mesh convergence"), the other teeth's fillets stay coarse.
+    Facet lengths are chords of the exact arc, so ≤ h (+5 %: gmsh's size field is a target)."""
+    _, s, mesh, _ = default_mesh
+    h = s["sizes_mm"]["h_fillet"]
+    assert h == pytest.approx(sizes_for(case, _fillet_length(case), "default").h_fillet)
+    f = mesh.facets[:, mesh.boundaries["fs_root_fillets"]]
+    mid = 0.5 * (mesh.p[:, f[0]] + mesh.p[:, f[1]])
+    L = np.linalg.norm(mesh.p[:, f[0]] - mesh.p[:, f[1]], axis=0)
+    ang = np.abs(np.degrees(np.arctan2(mid[0], mid[1])))
+    d = np.minimum(ang, 180 - ang)
+    inside, outside = L[d < case.mesh.engagement_deg - 2], L[d > case.mesh.engagement_deg + 2]
+    assert inside.max() <= 1.05 * h
+    # each fillet of the teeth wholly inside (axis ≥ 1.2° from the cut: the fillets lie within
+    # ±1.125° of it) is split into ≥ length/h facets, 2 fillets per tooth
+    a = np.abs((np.arange(case.gear.zf) * 360.0 / case.gear.zf + 180) % 360 - 180)
+    n_inside = 2 * np.count_nonzero(np.minimum(a, 180 - a) < case.mesh.engagement_deg - 2 - 1.2)
+    assert n_inside > 0 and inside.size >= n_inside * math.floor(0.95 * _fillet_length(case) / h)
+    assert np.median(outside) > 3 * np.median(inside)     # 5.2 vs 1.35 µm at default
+
+
+def _fillet_length(case) -> float:
+    from meshing.fs_geometry import fs_tooth
+
+    return fs_tooth(case).root_fillet.length
+
+
 def test_teeth_json(case, default_mesh):
     out, _, mesh, info = default_mesh
     teeth = json.loads((out / "teeth.json").read_text())
