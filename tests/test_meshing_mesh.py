@@ -114,12 +114,7 @@ def test_quality_thresholds_and_rim(case, default_mesh):
 def test_refined_where_engaged(case, default_mesh):
     """Flank facets are shorter inside the engagement sectors than outside."""
     _, s, mesh, _ = default_mesh
-    f = mesh.facets[:, mesh.boundaries["fs_flanks"]]
-    mid = 0.5 * (mesh.p[:, f[0]] + mesh.p[:, f[1]])
-    L = np.linalg.norm(mesh.p[:, f[0]] - mesh.p[:, f[1]], axis=0)
-    ang = np.abs(np.degrees(np.arctan2(mid[0], mid[1])))
-    d = np.minimum(ang, 180 - ang)
-    inside, outside = L[d < case.mesh.engagement_deg - 2], L[d > case.mesh.engagement_deg + 2]
+    inside, outside = _facet_lengths_by_sector(mesh, "fs_flanks", case.mesh.engagement_deg)
     assert inside.max() <= s["sizes_mm"]["h_flank"] * 1.05
     assert np.median(outside) > 1.3 * np.median(inside)
 
@@ -132,12 +127,7 @@ def test_engaged_fillets_resolved(case, default_mesh):
     _, s, mesh, _ = default_mesh
     h = s["sizes_mm"]["h_fillet"]
     assert h == pytest.approx(sizes_for(case, _fillet_length(case), "default").h_fillet)
-    f = mesh.facets[:, mesh.boundaries["fs_root_fillets"]]
-    mid = 0.5 * (mesh.p[:, f[0]] + mesh.p[:, f[1]])
-    L = np.linalg.norm(mesh.p[:, f[0]] - mesh.p[:, f[1]], axis=0)
-    ang = np.abs(np.degrees(np.arctan2(mid[0], mid[1])))
-    d = np.minimum(ang, 180 - ang)
-    inside, outside = L[d < case.mesh.engagement_deg - 2], L[d > case.mesh.engagement_deg + 2]
+    inside, outside = _facet_lengths_by_sector(mesh, "fs_root_fillets", case.mesh.engagement_deg)
     assert inside.max() <= 1.05 * h
     # each fillet of the teeth wholly inside (axis ≥ 1.2° from the cut: the fillets lie within
     # ±1.125° of it) is split into ≥ length/h facets, 2 fillets per tooth
@@ -145,6 +135,17 @@ def test_engaged_fillets_resolved(case, default_mesh):
     n_inside = 2 * np.count_nonzero(np.minimum(a, 180 - a) < case.mesh.engagement_deg - 2 - 1.2)
     assert n_inside > 0 and inside.size >= n_inside * math.floor(0.95 * _fillet_length(case) / h)
     assert np.median(outside) > 3 * np.median(inside)     # 5.2 vs 1.35 µm at default
+
+
+def _facet_lengths_by_sector(mesh, group: str, engagement_deg: float):
+    """Lengths (mm) of the facets of a boundary group well inside / well outside (±2°) the
+    engagement sectors around both major axes (the y axis)."""
+    f = mesh.facets[:, mesh.boundaries[group]]
+    mid = 0.5 * (mesh.p[:, f[0]] + mesh.p[:, f[1]])
+    L = np.linalg.norm(mesh.p[:, f[0]] - mesh.p[:, f[1]], axis=0)
+    ang = np.abs(np.degrees(np.arctan2(mid[0], mid[1])))
+    d = np.minimum(ang, 180 - ang)
+    return L[d < engagement_deg - 2], L[d > engagement_deg + 2]
 
 
 def _fillet_length(case) -> float:
