@@ -17,6 +17,7 @@ import pytest
 from casefile import load_case
 from meshing import load
 from meshing.build import cam_points, engaged_predicate, mesh_design, prepare
+from meshing.fs_geometry import fs_tooth
 from meshing.model import PHYSICAL_CURVES, PHYSICAL_SURFACES, build_and_mesh
 from meshing.quality import boundary_nodes, node_distance_to_ring
 from meshing.sizes import sizes_for
@@ -58,7 +59,6 @@ def test_areas_match_exact_curves(default_mesh):
 def test_boundary_nodes_on_exact_curves(case, default_mesh):
     """Every node of the flank/fillet/tip/root groups within 1e-9 mm of the exact pieces."""
     from meshing.cs_geometry import CSRing
-    from meshing.fs_geometry import fs_tooth
 
     _, _, mesh, _ = default_mesh
     fs = fs_tooth(case)
@@ -97,7 +97,6 @@ def test_skfem_loading_all_tags(default_mesh):
     Basis(mesh, e, elements=mesh.subdomains["fs"])
     fb = FacetBasis(mesh, e, facets=mesh.boundaries["fs_bore"])
     length = Functional(lambda w: 1.0 + 0.0 * w.x[0]).assemble(fb)
-    from meshing.fs_geometry import fs_tooth
 
     r_b = fs_tooth(load_case(CASE)).r_bore
     assert abs(length - 2 * math.pi * r_b) / (2 * math.pi * r_b) < 1e-5
@@ -129,10 +128,11 @@ def test_engaged_fillets_resolved(case, default_mesh):
     assert h == pytest.approx(sizes_for(case, _fillet_length(case), "default").h_fillet)
     inside, outside = _facet_lengths_by_sector(mesh, "fs_root_fillets", case.mesh.engagement_deg)
     assert inside.max() <= 1.05 * h
-    # each fillet of the teeth wholly inside (axis ≥ 1.2° from the cut: the fillets lie within
-    # ±1.125° of it) is split into ≥ length/h facets, 2 fillets per tooth
-    a = np.abs((np.arange(case.gear.zf) * 360.0 / case.gear.zf + 180) % 360 - 180)
-    n_inside = 2 * np.count_nonzero(np.minimum(a, 180 - a) < case.mesh.engagement_deg - 2 - 1.2)
+    # each fillet of the teeth wholly inside the cut (a tooth's fillets lie within half a pitch of
+    # its axis) is split into ≥ length/h facets, 2 fillets per tooth
+    half_pitch = 180.0 / case.gear.zf
+    a = np.abs((np.arange(case.gear.zf) * 2 * half_pitch + 180) % 360 - 180)
+    n_inside = 2 * np.count_nonzero(np.minimum(a, 180 - a) < case.mesh.engagement_deg - 2 - half_pitch)
     assert n_inside > 0 and inside.size >= n_inside * math.floor(0.95 * _fillet_length(case) / h)
     assert np.median(outside) > 3 * np.median(inside)     # 5.2 vs 1.35 µm at default
 
@@ -149,8 +149,6 @@ def _facet_lengths_by_sector(mesh, group: str, engagement_deg: float):
 
 
 def _fillet_length(case) -> float:
-    from meshing.fs_geometry import fs_tooth
-
     return fs_tooth(case).root_fillet.length
 
 
