@@ -1,0 +1,133 @@
+"""Exact kinematics made cheap to evaluate many times, for the in-memory design evaluation.
+
+Two pieces, both drop-in replacements that keep the results of the conjugate solver to
+round-off (``tests/test_design_eval.py`` compares zones and points with :func:`conjugate.solver.solve`):
+
+- :class:`TabulatedEllipse`: the neutral ellipse whose arc length s(φ1) on |φ1| ≤ 90° is a
+  cubic Hermite interpolant of the closed form b·E(τ, −ε²) with the exact derivative
+  ds/dφ1 = sqrt(r² + ṙ²) at the nodes. ``scipy.special.ellipeinc`` is most of the cost of one
+  pose; the interpolant costs a few array operations. Interpolation error ≤ h⁴/384·max|s⁗|
+  (h = 0.01°), measured ≤ 1e-11 mm against the closed form (the solver's tolerances are 1e-9 mm
+  for the cover depth and 1e-8° for the zone bounds). Outside |φ1| ≤ 90° the closed form is used.
+- :class:`PoseCover`: the cover test of :class:`conjugate.envelope.Cover` with the tooth pose
+  (β, p) computed alone, without the derivatives that the cover test never uses (the same
+  formulas as :meth:`conjugate.kinematics.Kinematics._precise`, so the same numbers).
+
+Frames and units as in ``conjugate.kinematics`` (mm, rad).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+from types import SimpleNamespace
+
+import numpy as np
+
+from .envelope import Cover
+from .kinematics import Ellipse, Kinematics
+
+TABLE_INTERVALS = 18000   # nodes every 0.01° over [−90°, 90°]
+
+
+@dataclass(frozen=True)
+class TabulatedEllipse(Ellipse):
+    """:class:`Ellipse` with s(φ) tabulated on |φ| ≤ π/2 (cubic Hermite, exact node values and slopes)."""
+
+    n_table: int = TABLE_INTERVALS
+
+    @classmethod
+    def inextensible(cls, r_m: float, a: float, n_table: int = TABLE_INTERVALS) -> "TabulatedEllipse":
+        e = Ellipse.inextensible(r_m, a)
+        return cls(a=e.a, b=e.b, r_m=e.r_m, n_table=n_table)
+
+    @cached_property
+    def _table(self):
+        x = np.linspace(-np.pi / 2, np.pi / 2, self.n_table + 1)
+        s = Ellipse.arc_length(self, x)
+        r, rd = self.radius(x, 1)
+        return float(x[0]), float(x[1] - x[0]), s, np.hypot(r, rd)
+
+    def arc_length(self, phi: np.ndarray) -> np.ndarray:
+        """s(φ) (mm): the Hermite interpolant on |φ| ≤ π/2, the closed form elsewhere."""
+        phi = np.asarray(phi, dtype=float)
+        x0, h, s, ds = self._table
+        t = (phi - x0) / h
+        i = np.clip(np.floor(t), 0, self.n_table - 1).astype(np.intp)
+        t = t - i
+        t2 = t * t
+        t3 = t2 * t
+        out = ((2 * t3 - 3 * t2 + 1) * s[i] + (t3 - 2 * t2 + t) * h * ds[i]
+               + (3 * t2 - 2 * t3) * s[i + 1] + (t3 - t2) * h * ds[i + 1])
+        outside = np.abs(phi) > np.pi / 2
+        if np.any(outside):
+            out = np.where(outside, Ellipse.arc_length(self, np.where(outside, phi, 0.0)), out)
+        return out
+
+
+def precise_kinematics(case) -> Kinematics:
+    """The precise kinematics of a case on a :class:`TabulatedEllipse`."""
+    return Kinematics(TabulatedEllipse.inextensible(case.r_m, case.a), case.gear.zf / case.gear.zc, "precise")
+
+
+def precise_pose(kin: Kinematics, x: np.ndarray) -> SimpleNamespace:
+    """β and p of the precise kinematics at φ1 = x (the formulas of ``Kinematics._precise``)."""
+    ell = kin.ellipse
+    r, r1 = ell.radius(x, 1)
+    phi2 = kin.ratio * ell.arc_length(x) / ell.r_m
+    gamma = x - phi2
+    beta = gamma - np.arctan(r1 / r)
+    p = r[..., None] * np.stack([np.sin(gamma), np.cos(gamma)], -1)
+    return SimpleNamespace(beta=beta, p=p)
+
+
+@dataclass(frozen=True)
+class PoseCover(Cover):
+    """:class:`Cover` evaluating only the tooth pose (precise kinematics; others fall back)."""
+
+    def _pose(self, x):
+        if self.kin.method != "precise":
+            return self.kin(x)
+        return precise_pose(self.kin, np.asarray(x, dtype=float))
+
+    def _grid(self, window=None):
+        lo, hi = self.x_range
+        if window is None:
+            xs = np.linspace(lo, hi, self.n_grid)
+        else:
+            a, b = max(lo, window[0]), min(hi, window[1])
+            n = max(121, int(self.n_grid * (b - a) / (hi - lo)))
+            xs = np.linspace(a, b, n)
+        return xs, self._pose(xs)
+
+    def depth_at(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
+        from .kinematics import rotate_t
+
+        mo = self._pose(np.asarray(x, dtype=float))
+        local = rotate_t(mo.beta, q - mo.p)
+        return self.flank.inside_depth(local)
+
+
+def solve_precise(case, n_flank: int | None = None, n_wg: int | None = None, zone_tol_deg: float | None = None):
+    """Right-flank branches and zones of the precise method, in memory (no files).
+
+    The algorithm of :func:`conjugate.solver.solve_flank` (trace, classify, zones) on the fast
+    kinematics and cover test; the seeding grids and zone tolerance default to the case's.
+    Returns (branches, zones, kinematics, flank).
+    """
+    from .branches import trace
+    from .dca import DCAFlank
+    from .envelope import Meshing
+    from .zones import classify, zones_of
+
+    cj = case.conjugate
+    n_flank = n_flank or cj.n_flank
+    n_wg = n_wg or cj.n_wg
+    ztol = zone_tol_deg or cj.zone_tol_deg
+    flank = DCAFlank.from_case(case)
+    kin = precise_kinematics(case)
+    mesh = Meshing(flank, kin, +1)
+    cover = PoseCover(flank, kin, n_grid=n_wg)
+    xtol = math.radians(ztol) * 1e-2
+    branches = [classify(mesh, cover, b, cj.cover_tol_mm, xtol) for b in trace(mesh, n_flank, n_wg)]
+    return branches, zones_of(branches, "right"), kin, flank
