@@ -7,7 +7,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from .schema import REQUIRED_SECTIONS, SECTIONS, TOP_LEVEL, Case, CaseError
+from .schema import OPTIONAL_SECTIONS, REQUIRED_SECTIONS, SECTIONS, TOP_LEVEL, Case, CaseError
 
 
 def _typename(kind: type) -> str:
@@ -60,6 +60,9 @@ def _section(name: str, cls: type, raw: Any, m: float | None, source: str):
             v = md["default"]
             if isinstance(v, str) and md["kind"] is float:
                 v = _resolve_expr(key, v, m, source)
+            elif isinstance(v, tuple) and md["kind"] is list:   # e.g. ("0.6*m", "1.1*m")
+                v = tuple(_resolve_expr(key, x, m, source) if isinstance(x, str) and x.endswith("*m") else x
+                          for x in v)
         else:
             raise CaseError(key, None, f"is required ({md['rule']})", source)
         if not md["check"](v):
@@ -86,7 +89,7 @@ def load_case_dict(raw: dict, source: str = "") -> Case:
             raise CaseError(s, None, f"section [{s}] is required", source)
     gear = _section("gear", SECTIONS["gear"], raw["gear"], None, source)
     parts = {s: _section(s, cls, raw.get(s, {}), gear.m, source)
-             for s, cls in SECTIONS.items() if s != "gear"}
+             for s, cls in SECTIONS.items() if s != "gear" and (s in raw or s not in OPTIONAL_SECTIONS)}
     case = Case(name=name, description=desc, gear=gear, **parts)
     check_geometry(case, source)
     return case

@@ -216,6 +216,98 @@ class Mesh:
                            lambda v: v > 1, default=4.0)
 
 
+def _bounds(lo_min: float = 0.0, hi_max: float = math.inf):
+    """Check of a search range [lo, hi]: two numbers, lo_min <= lo <= hi <= hi_max."""
+    return lambda v: (len(v) == 2 and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)
+                      and lo_min <= v[0] <= v[1] <= hi_max)
+
+
+def _zone_list(v) -> bool:
+    return all(isinstance(z, list) and len(z) == 2 and all(isinstance(x, (int, float)) for x in z)
+               and z[0] < z[1] for z in v)
+
+
+_RANGE = "a search range [lo, hi] (lo <= hi; lo == hi fixes the parameter)"
+
+
+@dataclass(frozen=True)
+class Optimise:
+    """DCA design search (``make optimise``; ``docs/optimise.md``). mm, degrees, µm as named.
+
+    Ranges of the searched DCA parameters (``[lo, hi]``, defaults in multiples of the module),
+    the objective, the manufacturability constraints and the search settings. The root fillet and
+    the tip round do not enter the conjugate, fit or backlash stages: the root fillet is set to the
+    largest value <= ``root_fillet_max`` that keeps ``min_root_land``, the tip round is
+    ``tip_round``; both are checked as constraints.
+    """
+
+    objective: str = _f(str, "must be 'contact' (longest conjugate contact), 'backlash' (smallest backlash "
+                        "spread), 'mix' (weighted) or 'zones' (match optimise.target_zones)",
+                        lambda v: v in ("contact", "backlash", "mix", "zones"), default="mix")
+    weight_contact: float = _f(float, "must be >= 0 (weight of the contact term in 'mix')", _nonneg, default=1.0)
+    weight_backlash: float = _f(float, "must be >= 0 (weight of the backlash term in 'mix')", _nonneg,
+                                default=1.0)
+    contact_scale: float = _f(float, "must be > 0 (coverage, as a fraction of the cycle, worth one unit of "
+                              "the objective)", _pos, default=0.1)
+    backlash_scale_um: float = _f(float, "must be > 0 (backlash spread, µm, worth one unit of the objective)",
+                                  _pos, default=0.1)
+    backlash_spread: str = _f(str, "must be 'std' or 'range' (max − min) of the engaged backlash",
+                              lambda v: v in ("std", "range"), default="std")
+    target_zones: tuple = _f(list, "must be a list of [lo, hi] zone bounds (φ1, deg, right flank, lo < hi)",
+                             _zone_list, default=())
+    ha: tuple = _f(list, "must be " + _RANGE + " of the addendum (mm)", _bounds(1e-6), default=("0.6*m", "1.1*m"))
+    hf: tuple = _f(list, "must be " + _RANGE + " of the dedendum (mm)", _bounds(1e-6), default=("0.8*m", "1.4*m"))
+    sp: tuple = _f(list, "must be " + _RANGE + " of the pitch-line thickness (mm)", _bounds(1e-6),
+                   default=("1.4*m", "2.0*m"))
+    delta: tuple = _f(list, "must be " + _RANGE + " of the tangent inclination (deg, within [0, 45))",
+                      _bounds(0.0, 44.999), default=(2.0, 20.0))
+    hla: tuple = _f(list, "must be " + _RANGE + " of P→A (mm)", _bounds(0.0), default=(0.0, "0.5*m"))
+    hlf: tuple = _f(list, "must be " + _RANGE + " of P→F (mm)", _bounds(0.0), default=(0.0, "0.5*m"))
+    rho_a: tuple = _f(list, "must be " + _RANGE + " of the convex radius (mm)", _bounds(1e-6),
+                      default=("1.2*m", "3.5*m"))
+    rho_f: tuple = _f(list, "must be " + _RANGE + " of the concave radius (mm)", _bounds(1e-6),
+                      default=("1.2*m", "3.5*m"))
+    min_root_fillet: float | str = _f(float, "must be >= 0 (smallest FS root fillet accepted, mm)", _nonneg,
+                                      default="0.2*m")
+    root_fillet_max: float | str = _f(float, "must be > 0 (the root fillet is the largest up to this that keeps "
+                                      "the root land, mm)", _pos, default="0.4*m")
+    min_root_land: float | str = _f(float, "must be >= 0 (smallest root land between the fillets, mm)", _nonneg,
+                                    default="0.1*m")
+    min_tip_thickness: float | str = _f(float, "must be >= 0 (smallest FS tip thickness, arc on the tip circle, "
+                                        "mm)", _nonneg, default="0.2*m")
+    min_tip_clearance: float | str = _f(float, "must be >= 0 (smallest FS–CS distance within ±10° of the minor "
+                                        "axis, no load, mm)", _nonneg, default="0.05*m")
+    max_interference_um: float = _f(float, "must lie in [0, 0.1] µm (deepest FS–CS overlap accepted anywhere "
+                                    "on the cycle)", lambda v: 0 <= v <= 0.1, default=0.001)
+    tip_round: float | str = _f(float, "must be >= 0 (FS tip round written to the design, mm; meshing only)",
+                                _nonneg, default="0.1*m")
+    popsize: int = _f(int, "must be an integer in [4, 100] (differential evolution: population per parameter)",
+                      lambda v: 4 <= v <= 100, default=10)
+    maxiter: int = _f(int, "must be an integer in [1, 1000] (differential evolution generations)",
+                      lambda v: 1 <= v <= 1000, default=25)
+    seed: int = _f(int, "must be an integer >= 0 (random seed: the same seed gives the same search)",
+                   lambda v: v >= 0, default=1)
+    tol: float = _f(float, "must lie in [0, 1] (differential evolution relative convergence tolerance)",
+                    lambda v: 0 <= v <= 1, default=0.01)
+    polish_maxiter: int = _f(int, "must be an integer in [0, 5000] (Nelder–Mead polish evaluations; 0: none)",
+                             lambda v: 0 <= v <= 5000, default=200)
+    workers: int = _f(int, "must be an integer in [1, 64] (LocalCluster worker processes)",
+                      lambda v: 1 <= v <= 64, default=2)
+    n_flank: int = _f(int, "must be an integer in [50, 20000] (conjugate seeding grid along the flank, in the "
+                      "search)", lambda v: 50 <= v <= 20000, default=200)
+    n_wg: int = _f(int, "must be an integer in [90, 100000] (conjugate seeding grid in WG angle, in the search)",
+                   lambda v: 90 <= v <= 100000, default=361)
+    zone_tol_deg: float = _f(float, "must lie in (0, 0.01] degrees (zone-bound accuracy in the search)",
+                             lambda v: 0 < v <= 0.01, default=1e-4)
+    backlash_spacing_deg: float = _f(float, "must lie in (0, 1] degrees (spacing of the engaged backlash samples "
+                                     "in the undeformed angle)", lambda v: 0 < v <= 1, default=0.2)
+    check_step_deg: float = _f(float, "must lie in (0, 2] degrees (φ1 sampling before the refinement of the "
+                               "cycle's minimum gap)", lambda v: 0 < v <= 2, default=0.25)
+
+
+SEARCH_PARAMETERS = ("ha", "hf", "sp", "delta", "hla", "hlf", "rho_a", "rho_f")
+
+
 @dataclass(frozen=True)
 class Case:
     """A fully resolved, validated case."""
@@ -229,6 +321,7 @@ class Case:
     mesh: Mesh = Mesh()
     fea: FEA = FEA()
     description: str = ""
+    optimise: Optimise | None = None   # only when the file has an [optimise] section
 
     # Derived geometry (mm) -------------------------------------------------
     @property
@@ -254,7 +347,9 @@ SECTIONS: dict[str, type] = {
     "backlash": Backlash,
     "mesh": Mesh,
     "fea": FEA,
+    "optimise": Optimise,
 }
+OPTIONAL_SECTIONS = ("optimise",)   # absent from the resolved case (None) unless the file has them
 REQUIRED_SECTIONS = ("gear", "dca")
 TOP_LEVEL = ("name", "description")
 
@@ -262,6 +357,9 @@ TOP_LEVEL = ("name", "description")
 def case_to_dict(case: Case) -> dict:
     """Plain-JSON dictionary of a resolved case (tuples become lists)."""
     d = dataclasses.asdict(case)
+    for k in OPTIONAL_SECTIONS:   # an absent optional section leaves the case (and its hash) as before
+        if d.get(k) is None:
+            d.pop(k, None)
 
     def fix(v):
         if isinstance(v, tuple):

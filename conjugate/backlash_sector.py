@@ -103,7 +103,7 @@ def engaged_backlash(sg: SectorGap, zones_phi1_deg, spacing_deg: float) -> np.nd
     return sg.gap(phi1) * 1e3
 
 
-def _zoom_min(fun, lo: np.ndarray, hi: np.ndarray, tol: float, n: int = 9, maxlev: int = 60):
+def _zoom_min(fun, lo: np.ndarray, hi: np.ndarray, tol: float, n: int = 33, maxlev: int = 60):
     """Vectorised minimisation on brackets [lo, hi] by grid zooming (two cells kept per level)."""
     a, b = lo.astype(float).copy(), hi.astype(float).copy()
     t = np.linspace(0.0, 1.0, n)
@@ -157,3 +157,71 @@ def continuous_min(sg: SectorGap, lo_deg: float, hi_deg: float, step_deg: float,
         return GapMin(float(fb[k]), float(np.degrees(xb[k])), count[0])
     i = int(np.argmin(g))
     return GapMin(float(g[i]), float(np.degrees(x[i])), count[0])
+
+
+@dataclass(frozen=True)
+class QuarterCheck:
+    """Minimum gap over a quarter cycle and the tip clearance near the minor axis (µm, φ1 deg)."""
+
+    min_um: float
+    min_phi1_deg: float
+    tip_clearance_um: float
+    tip_clearance_phi1_deg: float
+    n_poses: int
+
+
+def quarter_check(near: SectorGap, far: SectorGap, step_deg: float, split_deg: float = 60.0,
+                  minor_window_deg: float = 10.0, band_um: float = 0.02, max_lanes: int = 4,
+                  tol_rad: float = 1e-7) -> QuarterCheck:
+    """:func:`continuous_min` over φ1 ∈ [0°, 90°] (g of ``near`` below ``split_deg``, of ``far`` —
+    the chain of two CS spaces — above it) and over the last ``minor_window_deg`` before the minor
+    axis (the tip clearance), with all refinements in one vectorised zoom per chain."""
+    xa = np.radians(np.linspace(0.0, split_deg, max(3, int(math.ceil(split_deg / step_deg)) + 1)))
+    xb = np.radians(np.linspace(split_deg, 90.0, max(3, int(math.ceil((90.0 - split_deg) / step_deg)) + 1)))
+    ga, gb = near.gap(xa) * 1e3, far.gap(xb) * 1e3
+    g0 = min(ga.min(), gb.min())
+
+    def lanes(x, g, band, cap, mask=None):
+        left = np.concatenate([[np.inf], g[:-1]])
+        right = np.concatenate([g[1:], [np.inf]])
+        ok = (g <= left) & (g <= right)
+        if mask is not None:
+            ok &= mask
+            band_ref = g[mask].min()
+        else:
+            band_ref = g0
+        loc = np.nonzero(ok & (g <= band_ref + band))[0]
+        loc = loc[np.argsort(g[loc])][:cap]
+        return x[np.maximum(loc - 1, 0)], x[np.minimum(loc + 1, len(x) - 1)], g[loc]
+
+    la = lanes(xa, ga, band_um, max_lanes)
+    lb = lanes(xb, gb, band_um, max_lanes)
+    tip_mask = xb >= np.radians(90.0 - minor_window_deg)
+    # the tip clearance: its own lowest sampled minimum in the window (a window end is a minimum too)
+    gt = np.where(tip_mask, gb, np.inf)
+    it = int(np.argmin(gt))
+    w0 = np.radians(90.0 - minor_window_deg)
+    lo_b = np.concatenate([lb[0], [max(xb[max(it - 1, 0)], w0)]])
+    hi_b = np.concatenate([lb[1], [xb[min(it + 1, len(xb) - 1)]]])
+    count = [len(xa) + len(xb)]
+
+    def zoom(sg, lo, hi):
+        if len(lo) == 0:
+            return np.zeros(0), np.zeros(0)
+
+        def fun(xx):
+            count[0] += xx.size
+            return sg.gap(xx) * 1e3
+        return _zoom_min(fun, lo, hi, tol_rad)
+
+    xza, gza = zoom(near, la[0], la[1])
+    xzb, gzb = zoom(far, lo_b, hi_b)
+    cand_x = np.concatenate([xa, xb, xza, xzb])
+    cand_g = np.concatenate([ga, gb, gza, gzb])
+    k = int(np.argmin(cand_g))
+    # tip clearance: min over the window's samples and its refined lane
+    wt = np.concatenate([np.where(tip_mask, gb, np.inf), gzb[-1:]])
+    wx = np.concatenate([xb, xzb[-1:]])
+    kt = int(np.argmin(wt))
+    return QuarterCheck(float(cand_g[k]), float(np.degrees(cand_x[k])), float(wt[kt]),
+                        float(np.degrees(wx[kt])), count[0])

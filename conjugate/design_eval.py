@@ -13,7 +13,8 @@ with the expensive parts replaced by equivalents that give the same numbers:
 - backlash: :mod:`conjugate.backlash_sector` over the engagement sector only (statistics), and
   the continuous minimum over a quarter cycle φ1 ∈ [0°, 90°] (interference anywhere on the cycle,
   by symmetry) and near the minor axis (tip clearance), with the FS root fillets and root land in
-  the FS chain.
+  the FS chain and, beyond φ1 = 60°, the CS chain of two tooth spaces (the tooth faces the CS
+  tooth between them at the minor axis; :func:`conjugate.backlash_sector.quarter_check`).
 
 Units: mm, degrees, µm for backlash. :func:`evaluate` never raises for a bad design: the result
 says which step failed and why.
@@ -29,7 +30,7 @@ import numpy as np
 
 from .arcfit import fit_flank
 from .backlash import fs_tooth_pieces, statistics
-from .backlash_sector import SectorGap, continuous_min, engaged_backlash, two_space_pieces
+from .backlash_sector import SectorGap, engaged_backlash, quarter_check, two_space_pieces
 from .distance import Chain
 from .fastkin import solve_precise
 from .manufacture import ToothBlank
@@ -45,7 +46,7 @@ class EvalSettings:
     n_flank: int = 200
     n_wg: int = 361
     zone_tol_deg: float = 1e-4
-    backlash_spacing_deg: float = 0.1    # φ spacing of the engaged samples
+    backlash_spacing_deg: float = 0.2    # φ spacing of the engaged samples
     check_step_deg: float = 0.25         # φ1 sampling of the continuous minimum
     root_fillet_max: float = 0.127       # mm: the root fillet is the largest ≤ this that keeps min_root_land
     min_root_land: float = 0.03175       # mm
@@ -401,11 +402,10 @@ def evaluate(case, st: EvalSettings = EvalSettings()) -> Evaluation:
         fs_full = (Chain.from_pieces(ToothBlank.from_case(case).pieces_with_root(rf), "left") if rf > 0
                    else sg.fs)
         cs2 = Chain.from_pieces(two_space_pieces(ts.pieces, case.gear.zc), "right")
-        full = SectorGap(fs_full, cs2, kin)
-        gm = continuous_min(full, 0.0, 90.0, st.check_step_deg, max_lanes=6)
-        ev.min_gap_um, ev.min_gap_phi1_deg = gm.min_um, gm.phi1_deg
-        tc = continuous_min(full, 90.0 - MINOR_WINDOW_DEG, 90.0, st.check_step_deg, band_um=1.0, max_lanes=2)
-        ev.tip_clearance_um = tc.min_um
+        qc = quarter_check(SectorGap(fs_full, cs, kin), SectorGap(fs_full, cs2, kin), st.check_step_deg,
+                           minor_window_deg=MINOR_WINDOW_DEG)
+        ev.min_gap_um, ev.min_gap_phi1_deg = qc.min_um, qc.min_phi1_deg
+        ev.tip_clearance_um = qc.tip_clearance_um
         ev.seconds["backlash"] = time.perf_counter() - t
         ev.ok = True
     except Exception as exc:   # a design that fails a step is an infeasible design, not a crash

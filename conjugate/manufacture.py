@@ -135,7 +135,9 @@ class ToothBlank:
                 return -1.0
         if land <= 0:
             return hi
-        return optimize.brentq(g, 0.0, hi * (1 - 1e-12), xtol=1e-13)
+        # aim 1e-9 mm above the land asked for, so that the root land at the result is >= it
+        r = optimize.brentq(lambda r: g(r) - 1e-9, 0.0, hi * (1 - 1e-12), xtol=1e-14)
+        return r if self.root_land(r) >= land else 0.0
 
     # ------------------------------------------------------------ tip
     def tip_corner(self) -> np.ndarray:
