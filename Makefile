@@ -105,6 +105,12 @@ run: $(STAMP) $(COMPARE_OUT)
 study-run: $(STAMP)
 	$(PY) -m pipeline.study $(study) $(if $(scheduler),--scheduler $(scheduler)) $(if $(workers),--workers $(workers))
 
+# ---------------------------------------------------------------- design search (make optimise case=NAME [as=OUT])
+.PHONY: optimise
+optimise: $(STAMP)
+	$(PY) -m pipeline.optimise $(CASEFILE) $(if $(as),--as $(as)) $(if $(scheduler),--scheduler $(scheduler)) \
+	  $(if $(workers),--workers $(workers))
+
 # ---------------------------------------------------------------- tests, benchmarks
 test: $(STAMP)
 	$(PY) -m pytest -q

@@ -100,7 +100,18 @@ class Problem:
         d.pop("fea", None)
         for k in SEARCH_PARAMETERS + ("root_fillet", "tip_round"):
             d["dca"].pop(k, None)
-        return {"case": d, "settings": dataclasses.asdict(self.settings), "code": source_hash()}
+        return {"case": d, "settings": dataclasses.asdict(self.settings), "code": evaluation_code_hash()}
+
+
+def evaluation_code_hash() -> str:
+    """Hash of the code an evaluation runs (``conjugate/``, ``casefile/``, ``requirements.lock``): the
+    cache survives changes to the optimiser's driver, report, tests and docs, not to the mathematics."""
+    h = hashlib.sha256()
+    files = sorted(p for pkg in ("conjugate", "casefile") for p in (ROOT / pkg).rglob("*.py"))
+    files += [ROOT / "requirements.lock"] if (ROOT / "requirements.lock").is_file() else []
+    for p in files:
+        h.update(p.relative_to(ROOT).as_posix().encode() + b"\0" + p.read_bytes() + b"\0")
+    return h.hexdigest()[:16]
 
 
 def check_problem(case, source: str = "") -> None:
