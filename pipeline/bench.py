@@ -61,6 +61,7 @@ def bench_conjugate(case_path: str) -> dict:
 STAGES = [
     ("conjugate", "pipeline.bench:bench_conjugate"),
     ("backlash", "conjugate.bench_backlash:bench"),
+    ("optimise", "pipeline.optimise:bench"),   # evaluations per second of the design search
     ("mesh", "meshing.bench:bench"),
     ("fea", "fem.bench:bench"),
     ("pipeline", "pipeline.bench_e2e:bench"),

@@ -11,8 +11,8 @@ section (``casefile.schema.Optimise``; defaults if the case has none):
 2. a Nelder–Mead polish (bounded) from the best design, evaluated one at a time.
 
 Objective (minimised; ``docs/optimise.md``): ``contact`` −coverage/contact_scale; ``backlash``
-spread/backlash_scale_um; ``mix`` the weighted sum of both; ``zones`` Σ|zone bound − target|
-(deg). Constraints (every one a case key): root fillet, root land, tip thickness, tip round fit,
+spread/backlash_scale_um; ``mix`` the weighted sum of both; ``zones`` the distance
+sqrt(Σ (zone bound − target)²) (deg). Constraints (every one a case key): root fillet, root land, tip thickness, tip round fit,
 tip clearance near the minor axis, no interference anywhere on the cycle. A design that breaks
 one scores PENALTY + the sum of its normalised violations (any feasible design beats any
 infeasible one, and the less infeasible the better); a design whose evaluation fails scores
@@ -163,10 +163,11 @@ def constraints(ev: dict, opt: Optimise, m: float) -> dict:
 
 
 def zone_mismatch(zones: list, target: tuple) -> float:
-    """Σ |bound − target bound| (deg) over zones paired in order; 90° per missing or extra zone."""
+    """sqrt(Σ (bound − target bound)²) (deg) over the zones paired in order, plus 90° per missing or
+    extra zone (a Euclidean distance: one smooth cone at the target, easy for Nelder–Mead)."""
     n = min(len(zones), len(target))
-    d = sum(abs(a - b) for z, t in zip(zones[:n], target[:n]) for a, b in zip(z, t))
-    return d + 90.0 * abs(len(zones) - len(target))
+    d = sum((a - b) ** 2 for z, t in zip(zones[:n], target[:n]) for a, b in zip(z, t))
+    return math.sqrt(d) + 90.0 * abs(len(zones) - len(target))
 
 
 def score(ev: dict, opt: Optimise, m: float) -> tuple[float, bool, float]:
