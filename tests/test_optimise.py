@@ -44,8 +44,8 @@ def _write(tmp: Path, raw: dict) -> Path:
 
 def test_recovers_a_known_optimum(tmp_path, solutions):
     """dca160 with sp and ρa perturbed (+10 µm, +20 µm) and the objective "match dca160's precise
-    zones" returns to dca160: both parameters within 1 µm (a tenth of the smaller perturbation) and
-    every zone bound within 0.02° (the bounds move ≈ 30° per mm of sp, so 1 µm is ≈ 0.03°)."""
+    zones" returns to dca160: both parameters within 0.01 µm (1000× below the perturbation; measured:
+    exact at the 1 nm of the written design) and every zone bound within 1e-3° (measured 1e-8°)."""
     target = [list(z.phi1_deg) for z in solutions["precise"].zones if z.flank == "right"]
     raw = copy.deepcopy(BASE)
     raw["name"] = "recover"
@@ -55,10 +55,10 @@ def test_recovers_a_known_optimum(tmp_path, solutions):
                        "polish_maxiter": 80}
     rep = optimise(_write(tmp_path, raw), tmp_path / "results", tmp_path, serial=True, progress=False)
     best = rep["best_params"]
-    assert abs(best["sp"] - 0.61) < 1e-3, best
-    assert abs(best["rho_a"] - 0.72) < 1e-3, best
+    assert abs(best["sp"] - 0.61) < 1e-5, best
+    assert abs(best["rho_a"] - 0.72) < 1e-5, best
     zb = np.array(rep["best"]["eval"]["zones_phi1_deg"])
-    assert zb.shape == (2, 2) and np.abs(zb - np.array(target)).max() < 0.02
+    assert zb.shape == (2, 2) and np.abs(zb - np.array(target)).max() < 1e-3
     assert rep["best"]["feasible"]
     # the start was really off: its zones differ by far more than the tolerance
     zs = np.array(rep["start"]["eval"]["zones_phi1_deg"])
