@@ -172,9 +172,15 @@ def test_killed_run_resumes_from_its_cache(tmp_path):
     s = rep["search"]
     assert s["cache_entries_at_start"] == len(killed)
     assert s["from_cache"] >= len(killed) and s["computed"] == s["evaluations"] - s["from_cache"]
-    hist = rep["history"]
-    assert all(h["cached"] for h in hist[:len(killed)])
-    assert [h["x"] for h in hist[:len(killed)]] == [k["x"] for k in killed]
+    # the designs in the order the rerun first met them: the killed run's, from its cache, first
+    seen, order = set(), []
+    for h in rep["history"]:
+        if tuple(h["x"]) not in seen:
+            seen.add(tuple(h["x"]))
+            order.append(h)
+    assert [h["x"] for h in order[:len(killed)]] == [k["x"] for k in killed]
+    assert all(h["cached"] for h in order[:len(killed)])
+    assert not any(h["cached"] for h in order[len(killed):])
     rep2 = optimise(case, tmp_path / "results", tmp_path, serial=True, progress=False)
     assert rep2["search"]["computed"] == 0
     assert rep2["best_params"] == rep["best_params"]
