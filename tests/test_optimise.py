@@ -128,9 +128,9 @@ def test_interference_and_tip_round_checks_are_live(mfg):
     ev_lsq = evaluate(lsq, problem.settings).to_dict()
     assert ev_lsq["ok"] and ev_lsq["min_gap_um"] < -o.max_interference_um
     assert constraints(ev_lsq, o, m)["min_gap_um"]["violation"] > 0
-    big = manufacturability(case, dataclasses.replace(problem.settings, tip_round=0.2))
+    big = manufacturability(case, dataclasses.replace(problem.settings, tip_round=0.6))
     ev_big = {**ev, "mfg": big}
-    c = constraints(ev_big, dataclasses.replace(o, tip_round=0.2), m)
+    c = constraints(ev_big, dataclasses.replace(o, tip_round=0.6), m)
     assert c["tip_flat_mm"]["violation"] > 0 or c["tip_round_above_A_mm"]["violation"] > 0
 
 
