@@ -88,8 +88,20 @@ def load_case_dict(raw: dict, source: str = "") -> Case:
     parts = {s: _section(s, cls, raw.get(s, {}), gear.m, source)
              for s, cls in SECTIONS.items() if s != "gear"}
     case = Case(name=name, description=desc, gear=gear, **parts)
+    _check_cam_keys(raw.get("cam", {}), case.cam.shape, source)
     check_geometry(case, source)
     return case
+
+
+# keys of [cam] that only one shape reads: giving them with another shape is a mistake
+_CAM_SHAPE_KEYS = {"join_deg": "four_arc", "fourier": "fourier"}
+
+
+def _check_cam_keys(raw_cam: dict, shape: str, source: str) -> None:
+    for k, owner in _CAM_SHAPE_KEYS.items():
+        if k in raw_cam and shape != owner:
+            raise CaseError(f"cam.{k}", raw_cam[k], f"is read only with cam.shape = '{owner}' "
+                            f"(cam.shape is '{shape}')", source)
 
 
 def load_case(path: str | Path) -> Case:
@@ -120,3 +132,31 @@ def check_geometry(case: Case, source: str = "") -> None:
         raise CaseError("gear.w0_star", g.w0_star,
                         "w0*·m must be below 0.2·r_m (the ellipse model is for small deformation)", source)
     DCAFlank.from_case(case).check(source)
+    check_cam(case, source)
+
+
+def check_cam(case: Case, source: str = "") -> None:
+    """The cam's rules (``docs/cams.md``): it exists (inextensibility solvable), is convex, has two
+    lobes with its maxima on the major axis (ρ' < 0 on (0°, 90°)), and a flexspline rim of wall t can
+    follow it: peak bending stress E_fs·t/2·max|κ − 1/r_m| ≤ cam.max_bending_ratio·fea.yield_fs."""
+    cam = case.cam
+    key = {"four_arc": "cam.join_deg", "fourier": "cam.fourier"}.get(cam.shape, "gear.w0_star")
+    val = {"four_arc": cam.join_deg, "fourier": list(cam.fourier)}.get(cam.shape, case.gear.w0_star)
+    try:
+        curve = case.neutral
+    except (ValueError, RuntimeError) as exc:
+        raise CaseError(key, val, f"no inextensible {cam.shape} cam with these parameters ({exc})", source) from None
+    kmin, _ = curve.curvature_range()
+    if not kmin > 0:
+        raise CaseError(key, val, f"the {cam.shape} neutral curve must be convex (its smallest curvature is "
+                        f"{kmin:.4g} 1/mm)", source)
+    slope = curve.max_radius_slope()
+    if not slope < 0:
+        raise CaseError(key, val, f"the {cam.shape} neutral curve must have two lobes with its maxima on the major "
+                        f"axis: ρ(φ) decreasing on (0°, 90°) (max dρ/dφ there is {slope:.4g} mm/rad)", source)
+    bend = curve.bending(case.gear.t, case.fea.E_fs)
+    limit = cam.max_bending_ratio * case.fea.yield_fs
+    if bend["stress_mpa"] > limit:
+        raise CaseError(key, val, f"the rim cannot follow this cam: peak bending stress E_fs·t/2·|Δκ| = "
+                        f"{bend['stress_mpa']:.1f} MPa (at φ = {bend['at_phi_deg']:.2f}°) exceeds "
+                        f"cam.max_bending_ratio·fea.yield_fs = {limit:.1f} MPa", source)

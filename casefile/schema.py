@@ -13,6 +13,7 @@ import hashlib
 import json
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 
@@ -73,6 +74,30 @@ class DCA:
                                   _pos, default="0.3*m")
     tip_round: float = _f(float, "must be >= 0 (FS tip edge radius, mm; meshing only; 0: the sharp tip corner "
                           "of the spec's profile)", _nonneg, default=0.0)
+
+
+CAM_SHAPES = ("ellipse", "cosine", "four_arc", "fourier")
+
+
+@dataclass(frozen=True)
+class Cam:
+    """Wave-generator cam: the shape of the deformed neutral curve (``docs/cams.md``).
+
+    The major-axis deformation is w0 = gear.w0_star·m for every shape; inextensibility (the curve's
+    length is 2π·r_m) fixes each shape's free size parameter.
+    """
+
+    shape: str = _f(str, "must be 'ellipse', 'cosine', 'four_arc' or 'fourier' (neutral-curve shape)",
+                    lambda v: v in CAM_SHAPES, default="ellipse")
+    join_deg: float = _f(float, "must lie in (0, 90) degrees (four_arc: normal angle of the arc joins from the "
+                         "major axis)", lambda v: 0 < v < 90, default=40.0)
+    fourier: tuple = _f(list, "must be a non-empty list of at most 12 numbers (fourier: amplitudes c_k of "
+                        "cos 2kφ, k = 1…n, in units of w0 = w0*·m)",
+                        lambda v: 0 < len(v) <= 12 and all(isinstance(c, (int, float)) and not isinstance(c, bool)
+                                                           and math.isfinite(c) for c in v),
+                        default=(1.0,))
+    max_bending_ratio: float = _f(float, "must lie in (0, 1] (largest rim bending stress E·t/2·|Δκ| accepted, "
+                                  "as a fraction of fea.yield_fs)", lambda v: 0 < v <= 1, default=0.5)
 
 
 @dataclass(frozen=True)
@@ -223,6 +248,7 @@ class Case:
     name: str
     gear: Gear
     dca: DCA
+    cam: Cam = Cam()
     conjugate: Conjugate = Conjugate()
     cs_profile: CSProfile = CSProfile()
     backlash: Backlash = Backlash()
@@ -242,13 +268,22 @@ class Case:
 
     @property
     def a(self) -> float:
-        """Semi-major axis of the neutral ellipse r_m + w0*·m (mm)."""
+        """Semi-major axis of the neutral ellipse r_m + w0*·m (mm): the major radius of the ellipse and
+        four_arc cams; a Fourier cam's is ``neutral.major_radius``."""
         return self.r_m + self.gear.w0_star * self.gear.m
+
+    @cached_property
+    def neutral(self):
+        """The neutral curve of the cam (``conjugate.neutral``), computed once per case object."""
+        from conjugate.neutral import from_case  # local import: conjugate imports casefile
+
+        return from_case(self)
 
 
 SECTIONS: dict[str, type] = {
     "gear": Gear,
     "dca": DCA,
+    "cam": Cam,
     "conjugate": Conjugate,
     "cs_profile": CSProfile,
     "backlash": Backlash,
