@@ -154,40 +154,72 @@ class DCAFlank:
         b = self.breaks
         return np.clip(np.searchsorted(b, np.asarray(u), side="right") - 1, 0, 2)
 
-    def theta(self, u: np.ndarray) -> np.ndarray:
-        """Normal angle θ(u) (rad): n1 = (cos θ, sin θ)."""
+    def _seg(self, u: np.ndarray, seg: int | None) -> np.ndarray:
+        return self.segment(u) if seg is None else np.full(np.shape(u), seg)
+
+    def theta(self, u: np.ndarray, seg: int | None = None) -> np.ndarray:
+        """Normal angle θ(u) (rad): n1 = (cos θ, sin θ). ``seg`` forces one segment's formula (its
+        analytic continuation beyond the segment), as for every method below."""
         u = np.asarray(u, dtype=float)
         b = self.breaks
         th_a = self.theta_tip - u / self.rho_a
         th_f = self.delta + (u - b[2]) / self.rho_f
+        if seg is not None:
+            return (th_a, np.full(u.shape, self.delta), th_f)[seg]
         return np.where(u < b[1], th_a, np.where(u <= b[2], self.delta, th_f))
 
-    def curvature(self, u: np.ndarray) -> np.ndarray:
+    def curvature(self, u: np.ndarray, seg: int | None = None) -> np.ndarray:
         """k(u) with dn1/du = k·t1 (1/mm)."""
-        seg = self.segment(u)
-        return np.choose(seg, [1.0 / self.rho_a, 0.0, -1.0 / self.rho_f])
+        return np.choose(self._seg(u, seg), [1.0 / self.rho_a, 0.0, -1.0 / self.rho_f])
 
-    def point(self, u: np.ndarray) -> np.ndarray:
+    def point(self, u: np.ndarray, seg: int | None = None) -> np.ndarray:
         """Flank points r1(u), shape (..., 2) (mm)."""
         u = np.asarray(u, dtype=float)
         b = self.breaks
-        th = self.theta(u)
+        th = self.theta(u, seg)
         c, s = np.cos(th), np.sin(th)
         conv = np.stack([self.Ca[0] + self.rho_a * c, self.Ca[1] + self.rho_a * s], -1)
         lin = self.A + (u - b[1])[..., None] * (-self.updir)
         conc = np.stack([self.Cf[0] - self.rho_f * c, self.Cf[1] - self.rho_f * s], -1)
-        seg = self.segment(u)[..., None]
-        return np.where(seg == 0, conv, np.where(seg == 1, lin, conc))
+        sg = self._seg(u, seg)[..., None]
+        return np.where(sg == 0, conv, np.where(sg == 1, lin, conc))
 
-    def normal(self, u: np.ndarray) -> np.ndarray:
+    def normal(self, u: np.ndarray, seg: int | None = None) -> np.ndarray:
         """Unit outward normals n1(u), shape (..., 2)."""
-        th = self.theta(u)
+        th = self.theta(u, seg)
         return np.stack([np.cos(th), np.sin(th)], -1)
 
-    def tangent(self, u: np.ndarray) -> np.ndarray:
+    def tangent(self, u: np.ndarray, seg: int | None = None) -> np.ndarray:
         """Unit tangents t1 = dr1/du (pointing towards the root), shape (..., 2)."""
-        th = self.theta(u)
+        th = self.theta(u, seg)
         return np.stack([np.sin(th), -np.cos(th)], -1)
+
+    def frame(self, u: np.ndarray, seg: int | None = None):
+        """(r1, n1, t1, k) at u in one pass: point, normal, tangent, curvature (as the methods above)."""
+        u = np.asarray(u, dtype=float)
+        b = self.breaks
+        sg = self._seg(u, seg)
+        th = self.theta(u, seg)
+        c, s = np.cos(th), np.sin(th)
+        r1 = np.empty(u.shape + (2,))
+        if seg is None or seg == 0:
+            r1[..., 0] = self.Ca[0] + self.rho_a * c
+            r1[..., 1] = self.Ca[1] + self.rho_a * s
+        if seg is None or seg == 1:
+            lin = self.A + (u - b[1])[..., None] * (-self.updir)
+            if seg is None:
+                r1 = np.where((sg == 1)[..., None], lin, r1)
+            else:
+                r1 = lin
+        if seg is None or seg == 2:
+            conc = np.stack([self.Cf[0] - self.rho_f * c, self.Cf[1] - self.rho_f * s], -1)
+            r1 = np.where((sg == 2)[..., None], conc, r1) if seg is None else conc
+        n1 = np.empty(u.shape + (2,))
+        n1[..., 0], n1[..., 1] = c, s
+        t1 = np.empty(u.shape + (2,))
+        t1[..., 0], t1[..., 1] = s, -c
+        k = np.choose(sg, [1.0 / self.rho_a, 0.0, -1.0 / self.rho_f])
+        return r1, n1, t1, k
 
     # ------------------------------------------------------------ tooth region
     def half_width(self, y: np.ndarray) -> np.ndarray:

@@ -32,16 +32,25 @@ def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Meshing:
-    """Equation of meshing of one flank (right, or left = mirrored) under one kinematics."""
+    """Equation of meshing of one flank (right, or left = mirrored) under one kinematics.
+
+    ``segment`` (None: the flank as it is) forces the formulas of one flank segment; with a
+    kinematics fixed to one piece of the cam (``Kinematics.on_piece``) f is then analytic on the
+    whole cell (segment × cam piece), which the root tracer needs at junctions and cam joins.
+    """
 
     flank: DCAFlank
     kin: Kinematics
     side: int = +1  # +1 right flank, −1 left flank (mirror x → −x)
+    segment: int | None = None
+
+    def cell(self, segment: int | None, piece: int | None) -> "Meshing":
+        """This meshing function with one flank segment's and one cam piece's formulas."""
+        return Meshing(self.flank, self.kin.on_piece(piece), self.side, segment)
 
     def geometry(self, u: np.ndarray):
         """r1, n1, t1, k at u for this side (S1, mm)."""
-        r1, n1, t1 = self.flank.point(u), self.flank.normal(u), self.flank.tangent(u)
-        k = self.flank.curvature(u)
+        r1, n1, t1, k = self.flank.frame(u, self.segment)
         if self.side < 0:
             flip = np.array([-1.0, 1.0])
             # the mirror keeps t1 = dr1/du and dn1/du = k·t1 with the same k
@@ -58,19 +67,30 @@ class Meshing:
 
 
 def meshing_function(mo: Motion, r1, n1, t1, k, derivs=False, normalised=True):
-    """f = n1·(β' K r1 + Rᵀ p') with f_u, f_x; arrays broadcast against each other."""
+    """f = n1·(β' K r1 + Rᵀ p') with f_u, f_x; arrays broadcast against each other.
+
+    Written out in components (the same operations, in the same order, as the vector form):
+    this function is the inner loop of the root tracer, where numpy's per-call cost dominates.
+    """
     b1, b2 = mo.beta1, mo.beta2
-    rtp1 = rotate_t(mo.beta, mo.p1)
-    v1 = b1[..., None] * _kr(r1) + rtp1
-    f = _dot(n1, v1)
-    scale = np.abs(b1) * np.hypot(r1[..., 0], r1[..., 1]) + np.hypot(mo.p1[..., 0], mo.p1[..., 1])
-    if not normalised:
-        scale = np.ones_like(scale)
+    c, s = np.cos(mo.beta), np.sin(mo.beta)
+    p1x, p1y = mo.p1[..., 0], mo.p1[..., 1]
+    rx, ry = r1[..., 0], r1[..., 1]
+    nx, ny = n1[..., 0], n1[..., 1]
+    qx, qy = c * p1x - s * p1y, s * p1x + c * p1y          # Rᵀ p'
+    vx, vy = b1 * ry + qx, -b1 * rx + qy                  # v1 = β' K r1 + Rᵀ p'
+    f = nx * vx + ny * vy
+    if normalised:
+        scale = np.abs(b1) * np.hypot(rx, ry) + np.hypot(p1x, p1y)
+    else:
+        scale = np.ones_like(f)
     if not derivs:
         return f / scale
-    fu = k * _dot(t1, v1) + b1 * _dot(n1, _kr(t1))
-    rtp2 = rotate_t(mo.beta, mo.p2)
-    fx = _dot(n1, b2[..., None] * _kr(r1) - b1[..., None] * _kr(rtp1) + rtp2)
+    tx, ty = t1[..., 0], t1[..., 1]
+    fu = k * (tx * vx + ty * vy) + b1 * (nx * ty + ny * -tx)
+    p2x, p2y = mo.p2[..., 0], mo.p2[..., 1]
+    wx, wy = c * p2x - s * p2y, s * p2x + c * p2y          # Rᵀ p''
+    fx = nx * (b2 * ry - b1 * qy + wx) + ny * (b2 * -rx - b1 * -qx + wy)
     return f / scale, fu / scale, fx / scale
 
 
