@@ -14,7 +14,7 @@ from .solver import ConjugateResult
 
 def conjugate_summary(res: ConjugateResult, seconds: float | None = None) -> dict:
     """The content of conjugate.json (angles in degrees, lengths in mm)."""
-    ell = res.ellipse
+    cv = res.curve
     nb_valid = sum(int(b.valid.sum()) for b in res.branches)
     nb_all = sum(len(b.u) for b in res.branches)
     d = {
@@ -22,8 +22,7 @@ def conjugate_summary(res: ConjugateResult, seconds: float | None = None) -> dic
         "method": res.method,
         "independent_variable": "phi1 (polar angle on the deformed neutral curve)" if res.method == "precise"
         else "phi (undeformed angle); phi1_deg reports the polar angle psi = phi + v/r_m",
-        "ellipse": {"a": ell.a, "b": ell.b, "r_m": ell.r_m, "eps2": ell.eps2,
-                    "perimeter_rel_error": ell.perimeter() / (2 * math.pi * ell.r_m) - 1.0},
+        "cam": {**cv.describe(), "bending": cv.bending(res.case.gear.t, res.case.fea.E_fs)},
         "flank": {"length": res.flank.length, "breaks_u": res.flank.breaks.tolist(),
                   "segments": list(SEGMENT_NAMES), "y_root": res.flank.y_root, "y_tip": res.flank.y_tip},
         "zones": [
@@ -38,10 +37,14 @@ def conjugate_summary(res: ConjugateResult, seconds: float | None = None) -> dic
         ],
         "counts": {"branches": len(res.branches), "roots": nb_all, "valid_roots": nb_valid,
                    "rejected_roots": nb_all - nb_valid, "zones_per_flank": sum(z.flank == "right" for z in res.zones)},
+        "tracer": res.trace.to_dict() if res.trace is not None else None,
         "settings": {"n_flank": res.case.conjugate.n_flank, "n_wg": res.case.conjugate.n_wg,
                      "zone_tol_deg": res.case.conjugate.zone_tol_deg,
                      "cover_tol_mm": res.case.conjugate.cover_tol_mm},
     }
+    if cv.shape == "ellipse":
+        d["ellipse"] = {"a": cv.a, "b": cv.b, "r_m": cv.r_m, "eps2": cv.eps2,
+                        "perimeter_rel_error": cv.perimeter() / (2 * math.pi * cv.r_m) - 1.0}
     if seconds is not None:
         d["seconds"] = seconds
     d["provenance"] = provenance(res.case)

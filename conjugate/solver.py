@@ -6,8 +6,8 @@
 >>> [z.x_deg for z in res.zones if z.flank == "right"]      # doctest: +SKIP
 
 The right flank is traced and classified; the left flank's zones and points
-are its exact mirror (x → −x, x2 → −x2), since the tooth, the cam and the
-kinematics are symmetric (``tests/test_conjugate_zones.py`` checks this
+are its exact mirror (x → −x, x2 → −x2), since the tooth, the cam (every
+neutral curve is even in φ) and the kinematics are symmetric (``tests/test_conjugate_zones.py`` checks this
 against an independent left-flank computation).
 """
 from __future__ import annotations
@@ -19,10 +19,11 @@ import numpy as np
 
 from casefile import Case
 
-from .branches import trace
+from .branches import TraceReport, trace
 from .dca import DCAFlank
 from .envelope import Cover, Meshing
-from .kinematics import Ellipse, Kinematics
+from .kinematics import Kinematics
+from .neutral import NeutralCurve
 from .zones import ClassifiedBranch, Zone, classify, zones_of
 
 
@@ -46,11 +47,17 @@ class ConjugateResult:
 
     method: str
     case: Case
-    ellipse: Ellipse
+    curve: NeutralCurve
     kinematics: Kinematics
     flank: DCAFlank
     branches: tuple[ClassifiedBranch, ...]
     zones: tuple[ZoneReport, ...]
+    trace: TraceReport | None = None
+
+    @property
+    def ellipse(self) -> NeutralCurve:
+        """The neutral curve (the name is kept from when it was always an ellipse)."""
+        return self.curve
 
     def points(self) -> dict[str, np.ndarray]:
         """Valid conjugate points of the right flank (S2, mm), ordered along the CS profile.
@@ -86,7 +93,8 @@ def _mirror(z: Zone) -> Zone:
     return Zone("left", (-z.x[1], -z.x[0]), z.u, z.segments, (z.ends[1], z.ends[0]))
 
 
-def solve_flank(case: Case, method: str, side: int = +1) -> tuple[list[ClassifiedBranch], list[Zone]]:
+def solve_flank(case: Case, method: str, side: int = +1,
+                report: TraceReport | None = None) -> tuple[list[ClassifiedBranch], list[Zone]]:
     """Trace and classify the branches of one flank (side +1 right, −1 left)."""
     cj = case.conjugate
     flank = DCAFlank.from_case(case)
@@ -94,17 +102,19 @@ def solve_flank(case: Case, method: str, side: int = +1) -> tuple[list[Classifie
     mesh = Meshing(flank, kin, side)
     cover = Cover(flank, kin, n_grid=cj.n_wg)
     xtol = math.radians(cj.zone_tol_deg) * 1e-2
-    branches = [classify(mesh, cover, b, cj.cover_tol_mm, xtol) for b in trace(mesh, cj.n_flank, cj.n_wg)]
+    branches = [classify(mesh, cover, b, cj.cover_tol_mm, xtol)
+                for b in trace(mesh, cj.n_flank, cj.n_wg, report)]
     zones = zones_of(branches, "right" if side > 0 else "left")
     return branches, zones
 
 
 def solve(case: Case, method: str) -> ConjugateResult:
     """Conjugate zones and CS points of ``case`` by ``method`` ("precise" or "approximate")."""
-    branches, zones = solve_flank(case, method, +1)
+    report = TraceReport()
+    branches, zones = solve_flank(case, method, +1, report)
     kin = Kinematics.from_case(case, method)
     allz = list(zones) + [_mirror(z) for z in zones]
     allz.sort(key=lambda z: (z.flank != "right", z.x[0]))
-    return ConjugateResult(method=method, case=case, ellipse=kin.ellipse, kinematics=kin,
+    return ConjugateResult(method=method, case=case, curve=kin.curve, kinematics=kin,
                            flank=DCAFlank.from_case(case), branches=tuple(branches),
-                           zones=tuple(_report(kin, z) for z in allz))
+                           zones=tuple(_report(kin, z) for z in allz), trace=report)

@@ -16,11 +16,23 @@ exact functions (not by sampling):
   cover depth changes sign;
 - ``tip_path``: the same, where the covering boundary is the path of the tooth
   tip rather than an envelope branch;
-- ``domain``: the branch leaves the computed range |x| ≤ 90°.
+- ``domain``: the branch leaves the computed range |x| ≤ 90°;
+- ``cam_join``: x is extremal on a connector along a cam join (x = ±φj, where
+  the curvature of a four-arc cam jumps): the branch arrives at the join and
+  turns back;
+- ``stall``: the tracer could not continue the branch (recorded, see
+  ``branches.TraceReport``).
 
 Where a branch reverses along the flank (f_x = 0, the contact point on the
 FS turns back) the zone is continuous; such points are recorded as
-``reversal`` events but never end a zone.
+``reversal`` events but never end a zone; so are the ends of connectors a
+branch runs through (``join_connector``).
+
+A validity change is located by Brent's method on the cover depth; where
+that function has no sign change between two roots of opposite validity, by
+bisection on the validity test itself (which always brackets); an event that
+still cannot be located is recorded as ``unlocated`` (and labels the zone
+end), never replaced by the last valid root.
 """
 from __future__ import annotations
 
@@ -59,6 +71,8 @@ class ClassifiedBranch:
     valid: np.ndarray
     kind: np.ndarray       # per point: "" or the event kind located at this vertex
     events: list[Event] = field(default_factory=list)
+    connector: np.ndarray | None = None   # per step: runs along a cam join
+    piece: np.ndarray | None = None       # per step: cam piece
 
 
 @dataclass(frozen=True)
@@ -73,13 +87,20 @@ class Zone:
 
 
 class _Walker:
-    """Exact points between two consecutive roots of a branch, by a local parameter λ ∈ [0, 1]."""
+    """Exact points between two consecutive roots of a branch, by a local parameter λ ∈ [0, 1].
 
-    def __init__(self, mesh: Meshing, u0, x0, u1, x1, by_u: bool | None = None):
+    ``mesh`` is the meshing function of the step's cam piece; on a connector (x fixed at a cam
+    join) the points are (u0 + λ·du, x0).
+    """
+
+    def __init__(self, mesh: Meshing, u0, x0, u1, x1, by_u: bool | None = None, connector: bool = False):
         self.mesh, self.u0, self.x0, self.du, self.dx = mesh, u0, x0, u1 - u0, x1 - x0
+        self.connector = connector
         self.by_u = abs(self.du) / mesh.flank.length >= abs(self.dx) if by_u is None else by_u
 
     def __call__(self, lam: float) -> tuple[float, float]:
+        if self.connector:
+            return self.u0 + lam * self.du, self.x0
         if self.by_u:
             u = self.u0 + lam * self.du
             x = float(solve_x(self.mesh, np.array([u]), np.array([self.x0 + lam * self.dx]))[0])
@@ -87,6 +108,19 @@ class _Walker:
             x = self.x0 + lam * self.dx
             u = float(solve_u(self.mesh, np.array([x]), np.array([self.u0 + lam * self.du]))[0])
         return u, x
+
+
+def _per_step(mesh: Meshing, u, x, piece, what: int):
+    """Partial ``what`` (1: f_u, 2: f_x) at both ends of every step, with the step's cam piece:
+    (value at the step's start, value at its end)."""
+    a, b = np.empty(len(u) - 1), np.empty(len(u) - 1)
+    for p in np.unique(piece):
+        m = piece == p
+        mp = mesh.cell(None, int(p)) if mesh.kin.breaks else mesh
+        i = np.nonzero(m)[0]
+        a[i] = mp.f(u[i], x[i], derivs=True)[what]
+        b[i] = mp.f(u[i + 1], x[i + 1], derivs=True)[what]
+    return a, b
 
 
 def classify(mesh: Meshing, cover: Cover, br: Branch, tol: float, xtol: float) -> ClassifiedBranch:
@@ -98,81 +132,125 @@ def classify(mesh: Meshing, cover: Cover, br: Branch, tol: float, xtol: float) -
     xtol : accuracy (rad) of the located events in x
     """
     u, x = br.u.copy(), br.x.copy()
+    conn, pce = br.connector.copy(), br.piece.copy()
     kin, fl = mesh.kin, mesh.flank
+    smooth = not kin.breaks
+    cellmesh = (lambda p: mesh) if smooth else (lambda p: mesh.cell(None, int(p)))  # noqa: E731
     new_u, new_x, new_k = [], [], []
+    recorded: list[Event] = [Event(k, float(uu), float(xx)) for k, uu, xx in br.events]
+    n = len(u)
 
-    # -- smooth folds: f_u changes sign between two roots of the same segment
-    _, fu, _ = mesh.f(u, x, derivs=True)
-    seg = fl.segment(u)
-    at_break = np.isin(u, fl.breaks)
-    for i in np.nonzero((np.sign(fu[:-1]) != np.sign(fu[1:])) & (seg[:-1] == seg[1:])
-                        & ~at_break[:-1] & ~at_break[1:])[0]:
-        w = _Walker(mesh, u[i], x[i], u[i + 1], x[i + 1], by_u=True)  # fold: tangent along u
-        g = lambda lam: float(mesh.f(*map(np.atleast_1d, w(lam)), derivs=True)[1][0])  # noqa: E731
-        if g(0.0) * g(1.0) >= 0:
-            continue
-        uf, xf = w(optimize.brentq(g, 0.0, 1.0, xtol=1e-14, rtol=1e-15))
-        new_u.append((i, uf)), new_x.append(xf), new_k.append("fold")
+    # -- smooth folds: f_u changes sign between two roots of the same segment (not on a connector)
+    if n > 1:
+        fu0, fu1 = _per_step(mesh, u, x, pce, 1)
+        seg = fl.segment(u)
+        at_break = np.isin(u, fl.breaks)
+        cand = ((np.sign(fu0) != np.sign(fu1)) & (seg[:-1] == seg[1:]) & ~at_break[:-1] & ~at_break[1:]
+                & ~conn)
+        for i in np.nonzero(cand)[0]:
+            mi = cellmesh(pce[i])
+            w = _Walker(mi, u[i], x[i], u[i + 1], x[i + 1], by_u=True)  # fold: tangent along u
+            g = lambda lam: float(mi.f(*map(np.atleast_1d, w(lam)), derivs=True)[1][0])  # noqa: E731
+            if g(0.0) * g(1.0) >= 0:
+                recorded.append(Event("fold_unlocated", float(u[i]), float(x[i])))
+                continue
+            uf, xf = w(optimize.brentq(g, 0.0, 1.0, xtol=1e-14, rtol=1e-15))
+            new_u.append((i, uf)), new_x.append(xf), new_k.append("fold")
     # -- reversals (f_x = 0): recorded, zone-continuous
-    _, _, fx = mesh.f(u, x, derivs=True)
     reversals = []
-    for i in np.nonzero(np.sign(fx[:-1]) != np.sign(fx[1:]))[0]:
-        w = _Walker(mesh, u[i], x[i], u[i + 1], x[i + 1])
-        h = lambda lam: float(mesh.f(*map(np.atleast_1d, w(lam)), derivs=True)[2][0])  # noqa: E731
-        if h(0.0) * h(1.0) < 0:
-            lam = optimize.brentq(h, 0.0, 1.0, xtol=1e-14)
-            ur, xr = w(lam)
-            reversals.append(Event("reversal", ur, xr))
+    if n > 1:
+        fx0, fx1 = _per_step(mesh, u, x, pce, 2)
+        for i in np.nonzero((np.sign(fx0) != np.sign(fx1)) & ~conn)[0]:
+            mi = cellmesh(pce[i])
+            w = _Walker(mi, u[i], x[i], u[i + 1], x[i + 1])
+            h = lambda lam: float(mi.f(*map(np.atleast_1d, w(lam)), derivs=True)[2][0])  # noqa: E731
+            if h(0.0) * h(1.0) < 0:
+                lam = optimize.brentq(h, 0.0, 1.0, xtol=1e-14)
+                ur, xr = w(lam)
+                reversals.append(Event("reversal", ur, xr))
+            else:
+                recorded.append(Event("reversal_unlocated", float(u[i]), float(x[i])))
     kinds = np.array([""] * len(u), dtype=object)
     # insert folds (descending index so earlier indices stay valid)
     for (i, uf), xf, kd in sorted(zip(new_u, new_x, new_k), key=lambda t: -t[0][0]):
         u = np.insert(u, i + 1, uf)
         x = np.insert(x, i + 1, xf)
         kinds = np.insert(kinds, i + 1, kd)
+        conn = np.insert(conn, i, conn[i])
+        pce = np.insert(pce, i, pce[i])
     # junction folds: x extremal at a vertex lying on a junction
     onj = np.isin(u, fl.breaks[1:-1])
     dxl = np.diff(x)
     for j in np.nonzero(onj)[0]:
         if 0 < j < len(u) - 1 and dxl[j - 1] * dxl[j] < 0:
             kinds[j] = "junction"
+    # cam joins: a run of connector steps; x extremal there when the branch comes back
+    j = 0
+    while j < len(conn):
+        if not conn[j]:
+            j += 1
+            continue
+        k = j
+        while k + 1 < len(conn) and conn[k + 1]:
+            k += 1
+        a, b = j, k + 1                       # vertices a..b lie on the join
+        recorded.append(Event("join_connector", float(u[a]), float(x[a])))
+        recorded.append(Event("join_connector", float(u[b]), float(x[b])))
+        if 0 < a and b < len(u) - 1 and (x[a] - x[a - 1]) * (x[b + 1] - x[b]) < 0:
+            kinds[a] = "cam_join"
+        j = k + 1
 
     # -- validity
     q = to_s2(kin(x), mesh.geometry(u)[0])
     depth, xcov = cover.depth_split(q, x, LOCAL_WINDOW)
     valid = depth <= tol
     # locate validity changes exactly
-    ins = []
-    for i in np.nonzero(valid[:-1] != valid[1:])[0]:
-        ins.append(_locate_change(mesh, cover, u, x, i, valid, xcov, tol, xtol))
-    for i, (uc, xc, kd) in sorted(zip(np.nonzero(valid[:-1] != valid[1:])[0], ins), key=lambda t: -t[0]):
+    chg = np.nonzero(valid[:-1] != valid[1:])[0]
+    ins = [_locate_change(mesh, cover, u, x, i, valid, xcov, tol, xtol, bool(conn[i]), cellmesh(pce[i]))
+           for i in chg]
+    for i, (uc, xc, kd) in sorted(zip(chg, ins), key=lambda t: -t[0]):
         u = np.insert(u, i + 1, uc)
         x = np.insert(x, i + 1, xc)
         kinds = np.insert(kinds, i + 1, kd)
         valid = np.insert(valid, i + 1, True)
         depth = np.insert(depth, i + 1, 0.0)
+        conn = np.insert(conn, i, conn[i])
+        pce = np.insert(pce, i, pce[i])
     q = to_s2(kin(x), mesh.geometry(u)[0])
     # branch ends
+    stalls = {(round(e.u, 12), round(e.x, 12)) for e in recorded if e.kind == "stall"}
     for j in (0, len(u) - 1):
         if not kinds[j]:
-            kinds[j] = ("tip" if u[j] <= 1e-12 else "root" if u[j] >= fl.length - 1e-12
+            kinds[j] = ("stall" if (round(float(u[j]), 12), round(float(x[j]), 12)) in stalls
+                        else "tip" if u[j] <= 1e-12 else "root" if u[j] >= fl.length - 1e-12
                         else "domain" if abs(abs(x[j]) - X_LIMIT) < 1e-12 else "end")
     events = [Event(str(k), float(uu), float(xx)) for k, uu, xx in zip(kinds, u, x) if k]
-    events += reversals
-    return ClassifiedBranch(u, x, fl.segment(u), q, depth, valid, kinds, events)
+    events += reversals + recorded
+    return ClassifiedBranch(u, x, fl.segment(u), q, depth, valid, kinds, events, conn, pce)
 
 
-def _locate_change(mesh, cover, u, x, i, valid, xcov, tol, xtol):
-    """Exact validity change between roots i and i+1: returns (u, x, kind)."""
-    w = _Walker(mesh, u[i], x[i], u[i + 1], x[i + 1])
+def _locate_change(mesh, cover, u, x, i, valid, xcov, tol, xtol, connector=False, step_mesh=None):
+    """Exact validity change between roots i and i+1: returns (u, x, kind).
+
+    Brent's method on the cover depth where it changes sign over the step; otherwise bisection on
+    the validity test (valid at one end, covered at the other: it always brackets) to the same
+    accuracy; if even that test disagrees with the ends' validity, the change is returned at the
+    step's middle with kind ``unlocated``.
+    """
+    step_mesh = mesh if step_mesh is None else step_mesh
+    w = _Walker(step_mesh, u[i], x[i], u[i + 1], x[i + 1], connector=connector)
     bad = i if not valid[i] else i + 1
     xc = xcov[bad]
     far = abs(xc - x[bad]) > 2 * LOCAL_WINDOW
 
     win = (xc - SEARCH_WINDOW, xc + SEARCH_WINDOW)
 
-    def g(lam):
+    def point(lam):
         uu, xx = w(lam)
-        qq = to_s2(mesh.kin(np.array([xx])), mesh.geometry(np.array([uu]))[0])
+        return uu, xx, to_s2(mesh.kin(np.array([xx])), mesh.geometry(np.array([uu]))[0])
+
+    def g(lam):
+        uu, xx, qq = point(lam)
         if far:
             d, _ = cover.depth(qq, exclude=np.array([xx]), exclude_width=LOCAL_WINDOW, window=win)
             return float(d[0])
@@ -183,12 +261,31 @@ def _locate_change(mesh, cover, u, x, i, valid, xcov, tol, xtol):
     if ga * gb > 0:  # excluded depth not signed here: fall back to the thresholded full depth
         far = False
         ga, gb = g(0.0), g(1.0)
-    lam_tol = xtol / max(abs(w.dx), 1e-300) if abs(w.dx) > 0 else 1e-12
+    span = max(abs(w.dx), abs(w.du) / mesh.flank.length)
+    lam_tol = min(1e-10, xtol / span) if span > 0 else 1e-12
+    kind = None
     if ga * gb < 0:
-        lam = optimize.brentq(g, 0.0, 1.0, xtol=min(1e-10, lam_tol), rtol=1e-15)
-    else:  # no sign change to solve on (not met for dca160): keep the last valid root
-        lam = 0.0 if valid[i] else 1.0
+        lam = optimize.brentq(g, 0.0, 1.0, xtol=lam_tol, rtol=1e-15)
+    else:   # bisection on the validity test itself
+        def is_valid(lam):
+            _, xx, qq = point(lam)
+            d, _ = cover.depth_split(qq, np.array([xx]), LOCAL_WINDOW)
+            return bool(d[0] <= tol)
+
+        lo, hi = 0.0, 1.0
+        if is_valid(lo) == bool(valid[i]) and is_valid(hi) == bool(valid[i + 1]):
+            while hi - lo > lam_tol:
+                mid = 0.5 * (lo + hi)
+                if is_valid(mid) == bool(valid[i]):
+                    lo = mid
+                else:
+                    hi = mid
+            lam = lo if valid[i] else hi      # the located change, on its valid side
+        else:
+            lam, kind = 0.5, "unlocated"
     uc, xcr = w(lam)
+    if kind is not None:
+        return uc, xcr, kind
     # what covers the point just beyond: an envelope branch (flank) or the tip path
     qq = to_s2(mesh.kin(np.array([xcr])), mesh.geometry(np.array([uc]))[0])
     _, xa = cover.depth(qq, exclude=np.array([xcr]), exclude_width=LOCAL_WINDOW)
@@ -212,7 +309,7 @@ def zones_of(branches: list[ClassifiedBranch], flank: str) -> list[Zone]:
             while k + 1 < n and b.valid[k + 1]:
                 k += 1
             # split the run [j, k] at x extrema (fold, junction)
-            cuts = [j] + [m for m in range(j + 1, k) if b.kind[m] in ("fold", "junction")] + [k]
+            cuts = [j] + [m for m in range(j + 1, k) if b.kind[m] in ("fold", "junction", "cam_join")] + [k]
             for s, e in zip(cuts[:-1], cuts[1:]):
                 if e == s:
                     continue

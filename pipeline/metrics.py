@@ -35,7 +35,11 @@ def conjugate_metrics(d: dict) -> dict[str, Any]:
     if len(zr) >= 2:
         out["zone_gap_deg"] = zr[1]["x_deg"][0] - zr[0]["x_deg"][1]
     out["n_zones"] = len(zr)
-    out["ellipse_b_mm"] = d["ellipse"]["b"]
+    if "ellipse" in d:
+        out["ellipse_b_mm"] = d["ellipse"]["b"]
+    if d.get("cam", {}).get("shape", "ellipse") != "ellipse":   # (the ellipse's golden metrics stay as they were)
+        out["cam_minor_radius_mm"] = d["cam"]["minor_radius"]
+        out["cam_bending_stress_mpa"] = d["cam"]["bending"]["stress_mpa"]
     return out
 
 
