@@ -24,7 +24,7 @@ import numpy as np
 from .curves import Piece
 from .dca import DCAFlank
 from .distance import Chain, chain_gap
-from .kinematics import Ellipse
+from .neutral import NeutralCurve as Ellipse  # any neutral curve (the name is historical)
 from .toothspace import reversed_piece
 
 

@@ -17,10 +17,9 @@ import numpy as np
 from casefile.cli import case_or_exit, stage_parser
 from casefile.output import provenance, save_figure, write_csv, write_json
 
-from .backlash import backlash_map, engaged_mask, fs_tooth_pieces, statistics
+from .backlash import backlash_map, engaged_mask, fs_tooth_pieces, statistics, tooth_poses
 from .dca import DCAFlank
-from .distance import Chain
-from .kinematics import Ellipse
+from .distance import Chain, chain_gap
 from .toothspace import CSToothSpace
 
 
@@ -34,7 +33,7 @@ def precise_zones(case) -> list[tuple[float, float]]:
 def run_design(case, ts: CSToothSpace, zones):
     fs = Chain.from_pieces(fs_tooth_pieces(DCAFlank.from_case(case)), "left")
     cs = Chain.from_pieces(ts.pieces, "right")
-    ell = Ellipse.inextensible(case.r_m, case.a)
+    ell = case.neutral
     t0 = time.perf_counter()
     bm = backlash_map(fs, cs, ell, case.gear.zf, case.gear.zc, case.backlash.step_deg)
     dt = time.perf_counter() - t0
@@ -43,6 +42,29 @@ def run_design(case, ts: CSToothSpace, zones):
                 statistics(bm.backlash_um[engaged_mask(bm.phi1_deg, zones, sd, ax)], tol, itol)
                 for ax in (0, 1) for sd in (1, -1)}
     return bm, quarters, dt
+
+
+def join_events(case, ts: CSToothSpace, zones) -> list[dict]:
+    """Backlash at the instants a tooth passes a cam join (φ1 = ±φj of a four-arc cam), exactly:
+    there the tooth's angular velocity jumps, the backlash has a kink, and the map's φ2 grid
+    generally straddles it. Tooth 0 on the first major axis; empty for a smooth cam."""
+    cv = case.neutral
+    if not cv.joins:
+        return []
+    fs = Chain.from_pieces(fs_tooth_pieces(DCAFlank.from_case(case)), "left")
+    cs = Chain.from_pieces(ts.pieces, "right")
+    zf, zc = case.gear.zf, case.gear.zc
+    out = []
+    for pj in cv.joins:
+        for sg in (1.0, -1.0):
+            phi1 = sg * pj
+            phi2 = (zf / zc) * float(cv.arc_length(np.array(phi1))) / cv.r_m
+            ps = tooth_poses(cv, zf, zc, np.array([0]), np.array([phi2]))
+            g = chain_gap(fs, cs, ps.beta.ravel(), ps.p.reshape(-1, 2))
+            d = float(np.degrees(phi1))
+            out.append({"phi1_deg": d, "phi2_deg": float(np.degrees(phi2)), "backlash_um": float(g.gap[0] * 1e3),
+                        "in_zone": any(lo <= abs(d) <= hi for lo, hi in zones)})
+    return out
 
 
 def plots(case, maps: dict, zones, root: Path) -> None:
@@ -96,6 +118,7 @@ def main(argv: list[str] | None = None) -> int:
             "stats": st, "symmetry": quarters,
             "all_pairs": {"min_um": float(bm.backlash_um.min()), "n_interference": int((bm.backlash_um < 0).sum()),
                           "n_upper_bound_only": int((~bm.exact).sum())},
+            "cam_joins": join_events(case, ts, zones),
             "rejected_candidates": bm.rejected, "seconds": dt})
         kk, jj = np.meshgrid(bm.k, np.arange(len(bm.phi2_deg)), indexing="ij")
         write_csv(root / method / "backlash_map.csv", ["k", "phi2_deg", "phi1_deg", "cs_space", "backlash_um", "exact"],

@@ -467,6 +467,12 @@ def trace(mesh: Meshing, n_u: int, n_x: int, report: TraceReport | None = None) 
         F = mp.f(u[:, None], xs[None, :])
         lines = _grid_seeds(mp, u, xs, F)
         pts = np.concatenate(lines) if lines else np.zeros((0, 3))
+        if has_pieces and len(pts):   # a seed the projection pushed across a cam join: onto the join
+            for edge, out in ((xa, pts[:, 1] < xa), (xe, pts[:, 1] > xe)):
+                if np.any(out) and abs(edge) < X_LIMIT:
+                    pts[out, 1] = edge
+                    pts[out, 0] = np.clip(solve_u(mp, pts[out, 1], pts[out, 0]), 0.0, L)
+                    pts[out, 2] = np.abs(mp.f(pts[out, 0], pts[out, 1]))
         loops = _loop_seeds(mp, u, xs, F)
         report.loop_seeds += len(loops)
         su = np.concatenate([pts[:, 0], loops[:, 0]])

@@ -101,6 +101,7 @@ def profile_record(case, method: str, q: np.ndarray, fr: FitResult, ts: CSToothS
     from .dca import DCAFlank
 
     fl = DCAFlank.from_case(case)
+    a = case.neutral.major_radius
     piece_ids = {2: "concave", 1: "line", 0: "convex"}
     return {
         **provenance(case),
@@ -125,9 +126,9 @@ def profile_record(case, method: str, q: np.ndarray, fr: FitResult, ts: CSToothS
         "paper_radii_mm": PAPER_RADII.get(method),
         "tooth_space": ts.to_json(),
         "clearance": {"c_tip_mm": case.cs_profile.c_tip,
-                      "bottom_clearance_mm": ts.r_bottom - (case.a + fl.y_tip),
-                      "tip_clearance_mm": ts.r_tip - (case.a + fl.y_root),
-                      "tip_rule": "c_tip" if abs(ts.r_tip - (case.a + fl.y_root + case.cs_profile.c_tip)) < 1e-12
+                      "bottom_clearance_mm": ts.r_bottom - (a + fl.y_tip),
+                      "tip_clearance_mm": ts.r_tip - (a + fl.y_root),
+                      "tip_rule": "c_tip" if abs(ts.r_tip - (a + fl.y_root + case.cs_profile.c_tip)) < 1e-12
                       else "fully rounded CS tip (convex arc does not reach the c_tip circle inside the tooth)",
                       **fillet_margins(ts, q)},
         "g1_defect": dict(zip(("gap_mm", "kink_rad"), ts.g1_defect())),

@@ -38,7 +38,7 @@ def write_dxf(case, ts, path: str | Path) -> Path:
     doc.layers.add("FS_TOOTH", color=5)
     doc.layers.add("CS_TOOTH_SPACE", color=1)
     msp = doc.modelspace()
-    _add(msp, fs_tooth_pieces(DCAFlank.from_case(case)), "FS_TOOTH", dy=case.a)
+    _add(msp, fs_tooth_pieces(DCAFlank.from_case(case)), "FS_TOOTH", dy=case.neutral.major_radius)
     _add(msp, ts.pieces, "CS_TOOTH_SPACE")
     with atomic_path(path) as tmp:
         doc.saveas(tmp)

@@ -310,6 +310,14 @@ class Ellipse(NeutralCurve):
         """b²/a, at the major axis (mm)."""
         return self.b**2 / self.a
 
+    @property
+    def major_radius(self) -> float:
+        return self.a
+
+    @property
+    def minor_radius(self) -> float:
+        return self.b
+
     def parameters(self) -> dict:
         return {"a": self.a, "b": self.b, "eps2": self.eps2}
 
@@ -607,6 +615,14 @@ class FourArcCam(NeutralCurve):
 
     def min_curvature_radius(self) -> float:
         return self.R1
+
+    @property
+    def major_radius(self) -> float:
+        return self.a
+
+    @property
+    def minor_radius(self) -> float:
+        return self.b
 
     def parameters(self) -> dict:
         return {"a": self.a, "b": self.b, "join_normal_deg": math.degrees(self.alpha), "R1": self.R1,

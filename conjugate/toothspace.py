@@ -167,8 +167,9 @@ class CSToothSpace:
 
         fl = DCAFlank.from_case(case)
         c, f, zc = case.cs_profile.c_tip, case.cs_profile.fillet, case.gear.zc
-        r_tip = tip_radius(fit, zc, case.a + fl.y_root + c, f)
-        return cls(fit=fit, zc=zc, r_bottom=case.a + fl.y_tip + c, r_tip=r_tip, fillet=f, method=method,
+        a = case.neutral.major_radius           # the cam's major radius (= case.a for ellipse, four_arc)
+        r_tip = tip_radius(fit, zc, a + fl.y_root + c, f)
+        return cls(fit=fit, zc=zc, r_bottom=a + fl.y_tip + c, r_tip=r_tip, fillet=f, method=method,
                    case_name=case.name)
 
     def _build(self) -> tuple[tuple[Piece, ...], tuple[str, ...]]:

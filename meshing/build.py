@@ -18,7 +18,6 @@ import numpy as np
 from casefile import Case
 from casefile.output import atomic_path, provenance, write_json
 from conjugate.curves import sample_chain
-from conjugate.kinematics import Ellipse
 
 from . import quality as q
 from .cs_geometry import CSRing
@@ -35,28 +34,28 @@ class MeshQualityError(ValueError):
 
 
 def cam_points(case: Case, sag: float) -> np.ndarray:
-    """(n, 2) exact points of the cam contour (inward parallel curve of the neutral ellipse at t/2),
-    equally spaced in the ellipse's polar angle, n (a multiple of 8, so both axes are vertices)
+    """(n, 2) exact points of the cam contour (inward parallel curve of the case's neutral curve at
+    t/2), equally spaced in the curve's polar angle, n (a multiple of 8, so both axes are vertices)
     such that the polygon's chord sagitta is at most ``sag`` (mm)."""
-    ell = Ellipse.inextensible(case.r_m, case.a)
+    cv = case.neutral
     step = math.sqrt(8.0 * cam_min_radius(case) * sag)
-    n = 8 * math.ceil(ell.perimeter() / step / 8)
+    n = 8 * math.ceil(cv.perimeter() / step / 8)
     phi = 2 * np.pi * np.arange(n) / n
-    return ell.contour(phi, offset=case.gear.t / 2.0)
+    return cv.contour(phi, offset=case.gear.t / 2.0)
 
 
 def cam_area(case: Case) -> float:
     """Exact area of the cam (mm²): parallel curve at inward distance d of a convex curve whose
-    curvature radius exceeds d encloses π·a·b − d·P + π·d² (Steiner)."""
-    ell = Ellipse.inextensible(case.r_m, case.a)
+    curvature radius exceeds d encloses A − d·P + π·d² (Steiner; A = π·a·b for the ellipse)."""
+    cv = case.neutral
     d = case.gear.t / 2.0
-    return math.pi * ell.a * ell.b - d * ell.perimeter() + math.pi * d * d
+    return cv.area() - d * cv.perimeter() + math.pi * d * d
 
 
 def cam_min_radius(case: Case) -> float:
-    """Smallest curvature radius of the cam contour: b²/a − t/2 (mm), at the major axis."""
-    ell = Ellipse.inextensible(case.r_m, case.a)
-    return ell.b**2 / ell.a - case.gear.t / 2.0
+    """Smallest curvature radius of the cam contour (mm): the neutral curve's minus t/2 (b²/a − t/2
+    for the ellipse, at the major axis)."""
+    return case.neutral.min_curvature_radius() - case.gear.t / 2.0
 
 
 def sector_distance(theta: float) -> float:

@@ -1,7 +1,7 @@
 """Does the CS ring overlap the flexspline in the assembled state (φ2 = 0)? Checked before gmsh.
 
 Assembly pose of FS tooth k (precise, inextensible kinematics, WG at φ2 = 0): the tooth's
-undeformed angle φ = 2πk/zf is rolled onto the neutral ellipse, s(φ1) = r_m·φ; its origin
+undeformed angle φ = 2πk/zf is rolled onto the neutral curve, s(φ1) = r_m·φ; its origin
 is p = r(φ1)·(sin φ1, cos φ1) and its axis turned by β = φ1 + μ, μ = −atan(ṙ/r)
 (``spec/conjugate.md``). A tooth point r1 (S1) sits at R(β)·r1 + p in S2.
 
@@ -19,7 +19,6 @@ import shapely
 
 from casefile import Case
 from conjugate.curves import sample_chain
-from conjugate.kinematics import Ellipse
 
 from .chain import distance_to_chain, polar_angle
 from .cs_geometry import CSRing
@@ -40,10 +39,10 @@ class Overlap:
 
 def assembly_poses(case: Case, zf: int) -> tuple[np.ndarray, np.ndarray]:
     """(β, p) of every FS tooth at φ2 = 0, shapes (zf,), (zf, 2) (rad, mm)."""
-    ell = Ellipse.inextensible(case.r_m, case.a)
+    ell = case.neutral                                    # any cam: even and π-periodic
     phi = 2 * np.pi * np.arange(zf) / zf
     phi = (phi + np.pi) % (2 * np.pi) - np.pi            # (−π, π]
-    flip = np.abs(phi) > np.pi / 2                        # use the ellipse's symmetry under a half turn
+    flip = np.abs(phi) > np.pi / 2                        # use the cam's symmetry under a half turn
     ph = np.where(flip, phi - np.sign(phi) * np.pi, phi)
     target = case.r_m * ph
     x = ph.copy()
