@@ -248,7 +248,8 @@ class Continuation:
             tans += list(Tacc)
             length += float(np.sum(np.linalg.norm(chord[:J], axis=1)))
             # curvature from the last accepted step, step control
-            dth = math.atan2(float(np.cross(Tacc[-2] if J > 1 else T, Tacc[-1])),
+            Tp_ = Tacc[-2] if J > 1 else T
+            dth = math.atan2(float(Tp_[0] * Tacc[-1][1] - Tp_[1] * Tacc[-1][0]),
                              float(np.dot(Tacc[-2] if J > 1 else T, Tacc[-1])))
             kappa = dth / max(float(np.linalg.norm(chord[J - 1])), 1e-300)
             Z, T = Zacc[-1], Tacc[-1]

@@ -533,56 +533,58 @@ class FourArcCam(NeutralCurve):
         return self.R2, self.d2, -math.pi / 2
 
     # ------------------------------------------------------------ evaluation
+    def _arc(self, psi: np.ndarray, k: int, order: int) -> list[np.ndarray]:
+        """ρ and its derivatives (up to ``order``) on piece k's circle at ψ: ρ = p + q with
+        p = d cos(ψ − φc), q = √(R² − d² sin²(ψ − φc)); q·q' = p·p', q·q'' + q'² = p'² − p² and
+        q·q⁽³⁾ + 3q'·q'' = −4p·p' (p'' = −p)."""
+        R, d, phc = self._circle(k)
+        x = psi - phc
+        cx, sx = np.cos(x), np.sin(x)
+        p, p1 = d * cx, -d * sx
+        q = np.sqrt(R * R - (d * sx) ** 2)
+        vals = [p + q]
+        if order >= 1:
+            q1 = p * p1 / q
+            vals.append(p1 + q1)
+        if order >= 2:
+            q2 = (p1 * p1 - p * p - q1 * q1) / q
+            vals.append(-p + q2)
+        if order >= 3:
+            q3 = (-4 * p * p1 - 3 * q1 * q2) / q
+            vals.append(-p1 + q3)
+        return vals
+
     def radius(self, phi: np.ndarray, order: int = 0, piece: int | None = None) -> np.ndarray:
-        """ρ and derivatives (≤ 3) of the ray–circle intersection ρ = p + q, p = d cos(φ − φc),
-        q = √(R² − d² sin²(φ − φc)), evaluated at the fold ψ = |φ − nπ| of φ (odd derivatives
-        change sign with φ − nπ); ``piece`` forces one circle's formulas."""
+        """ρ and derivatives (up to 3) of the ray–circle intersection (:meth:`_arc`), evaluated at
+        the fold ψ = |φ − nπ| of φ (odd derivatives change sign with φ − nπ); ``piece`` forces one
+        circle's formulas."""
         psi, sg, _ = _fold(phi)
-        pc = self.piece_of(psi) if piece is None else np.full(psi.shape, piece)
-        out = np.zeros((order + 1,) + psi.shape)
-        for k in (0, 1):
-            m = pc == k
-            if not np.any(m):
-                continue
-            R, d, phc = self._circle(k)
-            x = psi[m] - phc
-            p, p1 = d * np.cos(x), -d * np.sin(x)
-            q = np.sqrt(R * R - (d * np.sin(x)) ** 2)
-            vals = [p + q]
-            if order >= 1:
-                q1 = p * p1 / q
-                vals.append(p1 + q1)
-            if order >= 2:
-                q2 = (p1 * p1 - p * p - q1 * q1) / q
-                vals.append(-p + q2)
-            if order >= 3:
-                q3 = (-4 * p * p1 - 3 * q1 * q2) / q
-                vals.append(-p1 + q3)
-            out[:, m] = np.stack(vals)
+        if piece is not None:
+            out = np.stack(self._arc(psi, piece, order))
+        else:
+            on0 = psi <= self.joins[0]
+            out = np.where(on0, np.stack(self._arc(psi, 0, order)), np.stack(self._arc(psi, 1, order)))
         out[1::2] *= sg
         return out
 
-    def _theta(self, psi: np.ndarray, piece: np.ndarray) -> np.ndarray:
-        """Normal angle (from +Y towards +X) of the curve point at polar angle ψ ∈ [0, π/2], measured
-        on the circle of its (given) piece."""
-        out = np.zeros(psi.shape)
-        for k in (0, 1):
-            m = piece == k
-            if not np.any(m):
-                continue
-            rr = self.radius(psi[m], 0, k)[0]
-            R, d, phc = self._circle(k)
-            cx, cy = d * math.sin(phc), d * math.cos(phc)
-            out[m] = np.arctan2(rr * np.sin(psi[m]) - cx, rr * np.cos(psi[m]) - cy)
-        return out
+    def _theta(self, psi: np.ndarray, k: int) -> np.ndarray:
+        """Normal angle (from +Y towards +X) on piece k's circle of the curve point at polar angle ψ:
+        θ = ψ + asin((d/R)·sin(ψ − φc)), since P − C = q·e(ψ) + d·sin(ψ − φc)·e⊥(ψ)."""
+        R, d, phc = self._circle(k)
+        return psi + np.arcsin((d / R) * np.sin(psi - phc))
 
     def arc_length(self, phi: np.ndarray, piece: int | None = None) -> np.ndarray:
         """s(φ) in closed form: R1·θ on the major arc, R1·α + R2·(θ − α) on the minor arc (θ the
         normal angle of the point), folded by the symmetries; ``piece`` forces one arc's formula."""
         psi, sg, n = _fold(phi)
-        pc = self.piece_of(psi) if piece is None else np.full(psi.shape, piece)
-        th = self._theta(psi, pc)
-        s = np.where(pc == 0, self.R1 * th, self.R1 * self.alpha + self.R2 * (th - self.alpha))
+        if piece is None or piece == 0:
+            s0 = self.R1 * self._theta(psi, 0)
+        if piece is None or piece == 1:
+            s1 = self.R1 * self.alpha + self.R2 * (self._theta(psi, 1) - self.alpha)
+        if piece is None:
+            s = np.where(psi <= self.joins[0], s0, s1)
+        else:
+            s = s0 if piece == 0 else s1
         return sg * s + n * (math.pi * self.r_m)
 
     def radius_integral(self, phi: np.ndarray) -> np.ndarray:
