@@ -16,8 +16,8 @@ export OMP_NUM_THREADS ?= 1
 RES := results/$(case)
 CASEFILE := cases/$(case).toml
 CASE_SRC := $(wildcard casefile/*.py)
-CONJ_SRC := $(CASE_SRC) $(addprefix conjugate/,__main__.py curves.py dca.py kinematics.py envelope.py \
-	branches.py zones.py solver.py output.py plots.py)
+CONJ_SRC := $(CASE_SRC) $(addprefix conjugate/,__main__.py curves.py dca.py neutral.py kinematics.py envelope.py \
+	continuation.py branches.py zones.py solver.py output.py plots.py)
 
 .PHONY: all run conjugate test bench bench-all clean venv study-run regress-update
 .DEFAULT_GOAL := all
@@ -46,9 +46,9 @@ conjugate: $(STAMP) $(CONJ_OUT)
 
 # >>> PROFILE-BACKLASH (CS arc fit, tooth space, DXF, no-load backlash: issue 3)
 PROFILE_SRC := $(CASE_SRC) conjugate/arcfit.py conjugate/toothspace.py conjugate/cs_profile.py \
-	conjugate/dxf.py conjugate/curves.py conjugate/dca.py
+	conjugate/dxf.py conjugate/curves.py conjugate/dca.py conjugate/neutral.py
 BACKLASH_SRC := $(PROFILE_SRC) conjugate/distance.py conjugate/backlash.py conjugate/backlash_stage.py \
-	conjugate/kinematics.py
+	conjugate/kinematics.py conjugate/neutral.py
 PROFILE_OUT := $(RES)/profile.stamp
 BACKLASH_OUT := $(RES)/backlash.stamp
 $(PROFILE_OUT): $(CONJ_OUT) $(CASEFILE) $(PROFILE_SRC) | $(STAMP)
@@ -65,7 +65,7 @@ backlash: $(STAMP) $(BACKLASH_OUT)
 # >>> MESH (gmsh meshes of FS, CS, cam: issue 4)
 # meshes of both designs: results/$(case)/<method>/mesh/{model.msh,teeth.json,quality.json,*.png}
 MESH_SRC := $(CASE_SRC) $(wildcard meshing/*.py) conjugate/curves.py conjugate/dca.py conjugate/kinematics.py \
-	conjugate/toothspace.py conjugate/arcfit.py
+	conjugate/neutral.py conjugate/toothspace.py conjugate/arcfit.py
 MESH_METHODS := precise approximate   # the CLI meshes the case's conjugate.methods
 MESH_PROFILES := $(foreach m,$(MESH_METHODS),$(RES)/$(m)/cs_profile.json)
 MESH_OUT := $(RES)/mesh.stamp
@@ -79,7 +79,7 @@ mesh: $(STAMP) $(MESH_OUT)
 
 # >>> FEA (contact FEA: issue 5)
 # results/$(case)/<method>/fea/{summary.json,assembly.vtu,load.vtu,*.png} from the mesh stage's model.msh
-FEA_SRC := $(CASE_SRC) $(wildcard fem/*.py) conjugate/kinematics.py
+FEA_SRC := $(CASE_SRC) $(wildcard fem/*.py) conjugate/kinematics.py conjugate/neutral.py
 FEA_METHODS ?= $(if $(MESH_METHODS),$(MESH_METHODS),precise approximate)
 FEA_OUT := $(RES)/fea.stamp
 # the designs are independent: one process per design, in parallel (one core each)
