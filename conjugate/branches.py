@@ -211,6 +211,9 @@ def _loop_seeds(mesh: Meshing, u: np.ndarray, x: np.ndarray, F: np.ndarray) -> n
           for di in (-1, 0, 1) for dj in (-1, 0, 1) if di or dj]
     nbmax, nbmin = np.max(nb, axis=0), np.min(nb, axis=0)
     ext = ((c > 0) & (c < nbmin)) | ((c < 0) & (c > nbmax))
+    # on a flank junction (or a cam join) f has a kink, not a critical point: a loop is not there
+    ext &= ~np.isin(u[1:-1], mesh.flank.breaks)[:, None]
+    ext &= ~np.isin(x[1:-1], np.asarray(mesh.kin.breaks))[None, :]
     iu, ix = np.nonzero(ext)
     if len(iu) == 0:
         return np.zeros((0, 2))
@@ -220,7 +223,7 @@ def _loop_seeds(mesh: Meshing, u: np.ndarray, x: np.ndarray, F: np.ndarray) -> n
     f0 = c[iu, ix]
     # Newton on ∇f = 0 (Hessian by central differences of the exact gradient), 2 cells at most
     h = 1e-6
-    for _ in range(20):
+    for _ in range(12):
         _, fu, fx = mesh.f(uu, xx, derivs=True)
         _, fuu_p, fxu_p = mesh.f(uu + h * L, xx, derivs=True)
         _, fuu_m, fxu_m = mesh.f(uu - h * L, xx, derivs=True)
@@ -413,19 +416,22 @@ def _densify(cm, Z, a: float, b: float, cell: float, n: int, closed: bool) -> np
     if not out:
         return np.zeros((0, 2))
     Q = np.vstack(out)
-    # correct the chord points (not the vertices, exact already) onto f = 0 along the chord normal
+    # correct the points (chord points and the continuation's vertices) onto f = 0 along the chord normal
     dvec = np.gradient(Q, axis=0) if len(Q) > 1 else (P[-1] - P[0])[None]
     nrm = np.stack([-dvec[:, 1], dvec[:, 0]], -1)
     nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-300)
     alpha = np.zeros(len(Q))
+    last = np.inf
     for _ in range(30):
         q = Q + alpha[:, None] * nrm
         f, fu, fx = cm.f(q[:, 0] * L, q[:, 1], derivs=True)
         g = fu * L * nrm[:, 0] + fx * nrm[:, 1]
         step = -f / np.where(g == 0, 1.0, g)
         alpha += step
-        if np.max(np.abs(step)) < 1e-14:
+        big = float(np.max(np.abs(step)))
+        if big < 1e-14 or (big < 1e-12 and big >= 0.5 * last):   # converged, or at the round-off floor
             break
+        last = big
     return Q + alpha[:, None] * nrm
 
 

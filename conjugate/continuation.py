@@ -63,7 +63,8 @@ class Continuation:
     h_min : smallest step before the curve is ended as a stall
     turn_max : largest turn of the tangent per step (rad)
     batch : points per predictor batch
-    tol : Newton tolerance of the corrector (scaled)
+    tol : Newton tolerance of the corrector (scaled): the curve's points follow the branch (its
+        topology); exact points are the edge crossings and what the caller polishes
     edge_tol : Newton tolerance of the edge crossings, which end the curve exactly (scaled)
     max_points : a curve longer than this ends as a stall
     """
@@ -75,7 +76,7 @@ class Continuation:
     h_min: float = 1e-9
     turn_max: float = math.radians(8.0)
     batch: int = 32
-    tol: float = 1e-11
+    tol: float = 1e-10
     edge_tol: float = 1e-14
     max_points: int = 200000
     evaluations: int = 0
@@ -178,7 +179,7 @@ class Continuation:
             first = np.zeros(K)
             for it in range(8):
                 Zc = P + a[:, None] * Np
-                f, G = self._eval(Zc)
+                f, G = self._eval(Zc)      # G also gives the tangents: the last step is below tol
                 d = np.sum(G * Np, -1)
                 with np.errstate(divide="ignore", invalid="ignore"):
                     step = -f / d
@@ -201,7 +202,6 @@ class Continuation:
                 if np.all(conv | bad) or (bad.any() and conv[:int(np.argmax(bad))].all()):
                     break          # the prefix that can be accepted is settled
             Zc = P + np.where(np.isfinite(a), a, 0.0)[:, None] * Np
-            f, G = self._eval(Zc)
             That = self._tangent(G, Tp)
             ok = conv & ~bad
             # forward progress and turning, point by point

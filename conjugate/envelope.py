@@ -100,6 +100,12 @@ def to_s2(mo: Motion, r1: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True)
+class _Pose:
+    beta: np.ndarray
+    p: np.ndarray
+
+
+@dataclass(frozen=True)
 class Cover:
     """Cover test: how deep a point of S2 lies inside the tooth over all WG positions.
 
@@ -117,19 +123,26 @@ class Cover:
     n_grid: int = 3601
 
     def _grid(self, window: tuple[float, float] | None = None):
+        """Grid positions x' and the tooth poses (β, p) there (the full-range grid is computed once)."""
         lo, hi = self.x_range
         if window is None:
+            cache = self.__dict__.get("_full_grid")
+            if cache is not None:
+                return cache
             xs = np.linspace(lo, hi, self.n_grid)
         else:
             a, b = max(lo, window[0]), min(hi, window[1])
             n = max(121, int(self.n_grid * (b - a) / (hi - lo)))
             xs = np.linspace(a, b, n)
-        return xs, self.kin(xs)
+        out = (xs, _Pose(*self.kin.pose(xs)))
+        if window is None:
+            object.__setattr__(self, "_full_grid", out)
+        return out
 
     def depth_at(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
         """Inside depth of points q (..., 2) in the tooth at positions x (broadcast), mm."""
-        mo = self.kin(np.asarray(x, dtype=float))
-        local = rotate_t(mo.beta, q - mo.p)
+        beta, p = self.kin.pose(np.asarray(x, dtype=float))
+        local = rotate_t(beta, q - p)
         return self.flank.inside_depth(local)
 
     def depth(self, q: np.ndarray, exclude: np.ndarray | None = None, exclude_width: float = 0.0,

@@ -133,6 +133,30 @@ class Kinematics:
         x = np.asarray(x, dtype=float)
         return self._precise(x) if self.method == "precise" else self._approximate(x)
 
+    def pose(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(β, p) only, by the same operations as the full :class:`Motion` (bitwise equal) at about
+        half the cost: what the cover test evaluates at its many trial positions."""
+        x = np.asarray(x, dtype=float)
+        cv = self.curve
+        if self.method == "precise":
+            r, r1 = cv.radius(x, 1, self.piece)
+            gamma = x - self.ratio * cv.arc_length(x, self.piece) / cv.r_m
+            mu = -np.arctan(r1 / r)
+        else:
+            rm = cv.r_m
+            if self.deformation == "ellipse":
+                rr = cv.radius(x, 1, self.piece)
+                w, w1 = rr[0] - rm, rr[1]
+                v = rm * x - cv.radius_integral(x)
+            else:
+                w0 = cv.major_radius - rm
+                w, w1 = w0 * np.cos(2 * x), -2 * w0 * np.sin(2 * x)
+                v = -0.5 * w0 * np.sin(2 * x)
+            gamma = (x + v / rm) - self.ratio * x
+            mu = -w1 / rm
+            r = rm + w
+        return gamma + mu, _vec(r * np.sin(gamma), r * np.cos(gamma))
+
     # ------------------------------------------------------------ precise
     def _precise(self, phi1: np.ndarray) -> Motion:
         cv, k = self.curve, self.ratio

@@ -587,20 +587,29 @@ class FourArcCam(NeutralCurve):
             s = s0 if piece == 0 else s1
         return sg * s + n * (math.pi * self.r_m)
 
+    def _prim(self, x, k: int):
+        """Antiderivative of ρ on piece k's circle: d·sin(x − φc) + R·E(x − φc | d²/R²)."""
+        R, d, phc = self._circle(k)
+        y = x - phc
+        return d * np.sin(y) + R * special.ellipeinc(y, (d / R) ** 2)
+
+    @cached_property
+    def _prim_consts(self) -> tuple[float, float, float, float]:
+        """(primitive at 0 on the major arc, ∫0^φj ρ, primitive at φj on the minor arc, ∫0^{π/2} ρ)."""
+        pj = self.joins[0]
+        p00 = float(self._prim(0.0, 0))
+        i_join = float(self._prim(pj, 0)) - p00
+        p1j = float(self._prim(pj, 1))
+        return p00, i_join, p1j, i_join + float(self._prim(math.pi / 2, 1)) - p1j
+
     def radius_integral(self, phi: np.ndarray) -> np.ndarray:
         """∫0^φ ρ dφ in closed form: ∫(p + q) dψ = d·sin ψ + R·E(ψ | d²/R²) on each arc."""
         psi, sg, n = _fold(phi)
-
-        def prim(x, k):
-            R, d, phc = self._circle(k)
-            y = x - phc
-            return d * np.sin(y) + R * special.ellipeinc(y, (d / R) ** 2)
-
-        pj = self.joins[0]
-        i_major = lambda x: prim(x, 0) - prim(0.0, 0)  # noqa: E731
-        i_join = float(i_major(pj))
-        quarter = i_join + float(prim(math.pi / 2, 1) - prim(pj, 1))
-        val = np.where(psi <= pj, i_major(psi), i_join + prim(psi, 1) - prim(pj, 1))
+        p00, i_join, p1j, quarter = self._prim_consts
+        on0 = psi <= self.joins[0]
+        val = np.empty(psi.shape)
+        val[on0] = self._prim(psi[on0], 0) - p00
+        val[~on0] = i_join + self._prim(psi[~on0], 1) - p1j
         return sg * val + n * (2 * quarter)
 
     def perimeter(self) -> float:
