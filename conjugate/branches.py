@@ -41,6 +41,7 @@ X_LIMIT = np.pi / 2
 RESIDUAL_TOL = 1e-12  # normalised |f| a projected seed must reach to count as a root (and a sample)
 CLAIM_TOL = 1e-9      # scaled distance within which a seed is the branch's point at its coordinate
 JOIN_TOL = 1e-9       # rad: two piece ends on a flank junction are the same point
+SAME_ROOT = 1e-10     # |Δu| + |Δx| (mm + rad) within which a seed and a piece end are one root
 GAP_CELLS = 1.5       # consecutive samples further apart (grid-cell diagonals) get continuation points
 STEP_CELLS = 2.0      # largest continuation step (grid-cell diagonals): branches more than half a
 #                       cell apart (what the seed grid separates) are never confused
@@ -269,6 +270,7 @@ class _Piece:
     ends: tuple[str, str]
     closed: bool
     stalls: list
+    seed: np.ndarray | None = None   # which samples are grid seeds (the others: ends, gap points)
 
 
 def _cell_pieces(mesh: Meshing, seg: int, piece: int, box, seeds: _Seeds, cell: float,
@@ -352,7 +354,11 @@ def _claim(cm: Meshing, tr: Traced, seeds: _Seeds, inside: np.ndarray, cell: flo
 
 def _samples_piece(cm, tr: Traced, claimed: np.ndarray, seeds: _Seeds, seg, piece, cell, report) -> _Piece:
     """Samples of one traced piece: its converged claimed seeds in order, its exact ends, and
-    continuation points (densified to one cell) across gaps of more than GAP_CELLS cells."""
+    continuation points (densified to one cell) across gaps of more than GAP_CELLS cells.
+
+    Where a seed and an end of the piece are the same root (a seed snapped exactly onto the end's
+    edge, e.g. the flank's end or a junction, within SAME_ROOT of it), the seed is kept, so the
+    samples are the grid tracer's to the bit."""
     L = cm.flank.length
     Z = tr.z / [L, 1.0]
     n = len(Z)
@@ -366,15 +372,20 @@ def _samples_piece(cm, tr: Traced, claimed: np.ndarray, seeds: _Seeds, seg, piec
     su = np.concatenate([[tr.z[0, 0]], seeds.u[idx], [tr.z[-1, 0]]])
     sx = np.concatenate([[tr.z[0, 1]], seeds.x[idx], [tr.z[-1, 1]]])
     sp = np.concatenate([[0.0], pos, [n - 1.0]])
+    ss = np.concatenate([[False], np.ones(len(idx), bool), [False]])
     if tr.closed:   # a closed piece starts and ends at its start: the first anchor is the seed itself
-        su, sx, sp = su[1:-1], sx[1:-1], sp[1:-1]
+        su, sx, sp, ss = su[1:-1], sx[1:-1], sp[1:-1], ss[1:-1]
         if len(su) == 0:
-            su, sx, sp = tr.z[:1, 0], tr.z[:1, 1], np.array([0.0])
-        su = np.append(su, su[0])
-        sx = np.append(sx, sx[0])
-        sp = np.append(sp, sp[0] + n - 1.0)
+            su, sx, sp, ss = tr.z[:1, 0], tr.z[:1, 1], np.array([0.0]), np.array([False])
+        su, sx, sp, ss = (np.append(su, su[0]), np.append(sx, sx[0]), np.append(sp, sp[0] + n - 1.0),
+                          np.append(ss, ss[0]))
+    elif len(su) > 2:   # an end that a seed snapped onto the same edge already is: keep the seed
+        for e, nb, kind in ((0, 1, tr.ends[0]), (-1, -2, tr.ends[1])):
+            on_edge = (su[nb] == su[e]) if kind in ("u0", "u1") else (sx[nb] == sx[e]) if kind in ("x0", "x1") else False
+            if on_edge and abs(su[e] - su[nb]) + abs(sx[e] - sx[nb]) <= SAME_ROOT:
+                su[e], sx[e], ss[e] = su[nb], sx[nb], True
     gap = GAP_CELLS * cell
-    uo, xo = [su[0]], [sx[0]]
+    uo, xo, so = [su[0]], [sx[0]], [ss[0]]
     for k in range(len(su) - 1):
         a, b = sp[k], sp[k + 1]
         d = math.hypot((su[k + 1] - su[k]) / L, sx[k + 1] - sx[k])
@@ -383,11 +394,13 @@ def _samples_piece(cm, tr: Traced, claimed: np.ndarray, seeds: _Seeds, seg, piec
             report.gap_points += len(ins)
             uo += list(ins[:, 0] * L)
             xo += list(ins[:, 1])
+            so += [False] * len(ins)
         uo.append(su[k + 1])
         xo.append(sx[k + 1])
-    uo, xo = np.array(uo), np.array(xo)
+        so.append(ss[k + 1])
+    uo, xo, so = np.array(uo), np.array(xo), np.array(so)
     keep = np.concatenate([[True], (np.abs(np.diff(uo)) + np.abs(np.diff(xo))) > 1e-13])
-    return _Piece(seg, piece, uo[keep], xo[keep], tr.ends, tr.closed, tr.stalls)
+    return _Piece(seg, piece, uo[keep], xo[keep], tr.ends, tr.closed, tr.stalls, so[keep])
 
 
 def _densify(cm, Z, a: float, b: float, cell: float, n: int, closed: bool) -> np.ndarray:
@@ -591,36 +604,42 @@ def _assemble(mesh: Meshing, pcs: list[_Piece], xb, pieces, ugrid, report: Trace
 
     def chain_from(i: int, side_in: int):
         """Points of the chain entered at piece i, side side_in; (u, x, events, kind at its far end)."""
-        us, xs, events = [], [], []
+        us, xs, ss, events = [], [], [], []
         cur, entry = i, side_in
         while True:
             visited.add(cur)
             pc = pcs[cur]
-            uu, xx = (pc.u, pc.x) if entry == 0 else (pc.u[::-1], pc.x[::-1])
-            if us and abs(us[-1] - uu[0]) + abs(xs[-1] - xx[0]) <= 1e-12:
-                uu, xx = uu[1:], xx[1:]
+            sd = pc.seed if pc.seed is not None else np.zeros(len(pc.u), bool)
+            uu, xx, s_ = (pc.u, pc.x, sd) if entry == 0 else (pc.u[::-1], pc.x[::-1], sd[::-1])
+            if us and (us[-1] == uu[0] or xs[-1] == xx[0]) and abs(us[-1] - uu[0]) + abs(xs[-1] - xx[0]) <= SAME_ROOT:
+                # the shared end of two pieces (on their common edge)
+                if s_[0] and not ss[-1]:
+                    us[-1], xs[-1], ss[-1] = float(uu[0]), float(xx[0]), True
+                uu, xx, s_ = uu[1:], xx[1:], s_[1:]
             us += list(uu)
             xs += list(xx)
+            ss += list(s_)
             out_side = 1 - entry
             nxt = link.get((cur, out_side))
             if nxt is None:
                 kind = pc.ends[out_side]
                 if kind == "stall":
                     events.append(("stall", us[-1], xs[-1]))
-                return us, xs, events, kind
+                return us, xs, ss, events, kind
             j, side_j, cpts = nxt
             if cpts is not None:
                 us += list(cpts[:, 0])
                 xs += list(cpts[:, 1])
+                ss += [False] * len(cpts)
             if j == -1:   # a connector that runs to a flank end
-                return us, xs, events, "flank_end"
+                return us, xs, ss, events, "flank_end"
             if j == i and side_j == side_in:
-                if abs(us[-1] - us[0]) + abs(xs[-1] - xs[0]) <= 1e-12:
-                    us, xs = us[:-1], xs[:-1]
-                return us, xs, events, "closed"
+                if abs(us[-1] - us[0]) + abs(xs[-1] - xs[0]) <= SAME_ROOT:
+                    us, xs, ss = us[:-1], xs[:-1], ss[:-1]
+                return us, xs, ss, events, "closed"
             if j in visited:
                 events.append(("chain_revisit", us[-1], xs[-1]))
-                return us, xs, events, "closed"
+                return us, xs, ss, events, "closed"
             cur, entry = j, side_j
 
     for i, pc in enumerate(pcs):       # open chains start at a piece end that has no link
@@ -628,8 +647,8 @@ def _assemble(mesh: Meshing, pcs: list[_Piece], xb, pieces, ugrid, report: Trace
             continue
         for side in (0, 1):
             if (i, side) not in link:
-                us, xs, ev, _ = chain_from(i, side)
-                branches.append(_branch(mesh, us, xs, ev, False))
+                us, xs, ss, ev, _ = chain_from(i, side)
+                branches.append(_branch(mesh, us, xs, ev, False, ss))
                 break
     for i, pc in enumerate(pcs):       # closed chains: a closed piece, or pieces linked in a ring
         if i in visited:
@@ -639,18 +658,33 @@ def _assemble(mesh: Meshing, pcs: list[_Piece], xb, pieces, ugrid, report: Trace
             uu, xx = list(pc.u), list(pc.x)
             if len(uu) > 1 and abs(uu[-1] - uu[0]) + abs(xx[-1] - xx[0]) <= 1e-12:
                 uu, xx = uu[:-1], xx[:-1]
-            branches.append(_branch(mesh, uu, xx, [], True))
+            sd = list(pc.seed[:len(uu)]) if pc.seed is not None else None
+            branches.append(_branch(mesh, uu, xx, [], True, sd))
             continue
-        us, xs, ev, _ = chain_from(i, 0)
-        branches.append(_branch(mesh, us, xs, ev, True))
+        us, xs, ss, ev, _ = chain_from(i, 0)
+        branches.append(_branch(mesh, us, xs, ev, True, ss))
     report.events += [e for b in branches for e in b.events]
     return branches
 
 
-def _branch(mesh: Meshing, us, xs, events, closed) -> Branch:
+def _branch(mesh: Meshing, us, xs, events, closed, seed=None) -> Branch:
     """A Branch from its points: connector steps are those along a cam join (both ends exactly on
-    x = ±φj), each other step's cam piece is the one at its midpoint."""
+    x = ±φj), each other step's cam piece is the one at its midpoint.
+
+    A point on a flank junction that is no seed is re-solved as the grid tracer inserted it
+    (Newton in x with the flank as it is, from the straddling neighbours' interpolation), so the
+    samples stay the grid tracer's to the bit."""
     u, x = np.array(us, float), np.array(xs, float)
+    seed = np.zeros(len(u), bool) if seed is None else np.asarray(seed, bool)
+    for ub in mesh.flank.breaks[1:-1]:
+        for k in np.nonzero((u == ub) & ~seed)[0]:
+            if 0 < k < len(u) - 1 and (u[k - 1] - ub) * (u[k + 1] - ub) < 0:
+                mk = mesh.cell(None, int(mesh.kin.piece_at(np.array(x[k])))) if mesh.kin.breaks else mesh
+                w = (ub - u[k - 1]) / (u[k + 1] - u[k - 1])
+                xk = solve_x(mk, np.array([ub]), np.array([x[k - 1] + w * (x[k + 1] - x[k - 1])]))
+                xk = solve_x(mk, np.array([ub]), xk)[0]   # (the grid tracer polished its junction points twice)
+                if abs(xk - x[k]) < 1e-9:      # the same root (else keep the cell's exact one)
+                    x[k] = xk
     brk = np.array(mesh.kin.breaks)
     if len(brk) and len(u) > 1:
         onb = np.isin(x, brk)

@@ -346,9 +346,13 @@ class Continuation:
             t = np.array(tf + [T0])
             return Traced(z * [su, sx], t, ("closed", "closed"), True, st_f, self.evaluations)
         bw, tb, end_b, st_b = self._march(Z0, -T0, h0, None)
-        z = np.array(bw[:0:-1] + fw)
+        z = np.array(bw[:0:-1] + fw) * [su, sx]
         t = np.array([-v for v in tb[:0:-1]] + tf)
-        return Traced(z * [su, sx], t, (end_b, end_f), False, st_b + st_f, self.evaluations)
+        for j, end in ((0, end_b), (-1, end_f)):   # an edge end lies exactly on the edge (no scaling round-off)
+            if end in EDGES:
+                e = EDGES.index(end)
+                z[j, e // 2] = self.box[e]
+        return Traced(z, t, (end_b, end_f), False, st_b + st_f, self.evaluations)
 
 
 def _near_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray, tol) -> int | None:

@@ -123,20 +123,23 @@ class Cover:
     n_grid: int = 3601
 
     def _grid(self, window: tuple[float, float] | None = None):
-        """Grid positions x' and the tooth poses (β, p) there (the full-range grid is computed once)."""
+        """Grid positions x' and the tooth poses (β, p) there (cached per window: the full range and
+        each event's search window are evaluated once)."""
         lo, hi = self.x_range
+        key = None if window is None else (float(window[0]), float(window[1]))
+        cache = self.__dict__.setdefault("_grids", {})
+        if key in cache:
+            return cache[key]
         if window is None:
-            cache = self.__dict__.get("_full_grid")
-            if cache is not None:
-                return cache
             xs = np.linspace(lo, hi, self.n_grid)
         else:
             a, b = max(lo, window[0]), min(hi, window[1])
             n = max(121, int(self.n_grid * (b - a) / (hi - lo)))
             xs = np.linspace(a, b, n)
         out = (xs, _Pose(*self.kin.pose(xs)))
-        if window is None:
-            object.__setattr__(self, "_full_grid", out)
+        if len(cache) > 64:      # windows come from located events: a few per branch
+            cache.clear()
+        cache[key] = out
         return out
 
     def depth_at(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:

@@ -101,12 +101,19 @@ class _Walker:
     def __call__(self, lam: float) -> tuple[float, float]:
         if self.connector:
             return self.u0 + lam * self.du, self.x0
+        L = self.mesh.flank.length
+        span = max(abs(self.dx), abs(self.du) / L)
         if self.by_u:
             u = self.u0 + lam * self.du
             x = float(solve_x(self.mesh, np.array([u]), np.array([self.x0 + lam * self.dx]))[0])
+            off = abs(x - (self.x0 + lam * self.dx))
         else:
             x = self.x0 + lam * self.dx
             u = float(solve_u(self.mesh, np.array([x]), np.array([self.u0 + lam * self.du]))[0])
+            off = abs(u - (self.u0 + lam * self.du)) / L
+        if not off <= span + 1e-9:   # Newton left the step: it would be a point of another branch
+            raise RuntimeError(f"root between ({self.u0:.9g} mm, {np.degrees(self.x0):.9g}°) and the next root "
+                               f"of its branch not found within the step (Newton moved {off:.3g} away)")
         return u, x
 
 

@@ -58,8 +58,40 @@ def bench_conjugate(case_path: str) -> dict:
     return out
 
 
+CONJUGATE_TARGET_S = 1.0   # issue 18: the conjugate stage of either method on any shipped cam
+
+
+def bench_cams(case_path: str) -> dict:
+    """Conjugate stage of both methods on every shipped case (cases/*.toml: the ellipse, cosine and
+    four-arc cams): wall and CPU time (best of 3; CPU time is the honest figure on a shared machine),
+    the tracer's counts, and the target ≤ CONJUGATE_TARGET_S per method."""
+    from conjugate.solver import solve
+
+    out = {"target_s": CONJUGATE_TARGET_S, "cases": {}}
+    for path in sorted(Path(case_path).resolve().parent.glob("*.toml")):
+        case = load_case(path)
+        solve(case, "precise")  # warm-up: imports, the cam's tables
+        row = {"cam": case.cam.shape}
+        for method in ("precise", "approximate"):
+            wall, cpu, res = math.inf, math.inf, None
+            for _ in range(3):
+                t0, c0 = time.perf_counter(), time.process_time()
+                res = solve(case, method)
+                wall, cpu = min(wall, time.perf_counter() - t0), min(cpu, time.process_time() - c0)
+            tr = res.trace.to_dict()
+            row[method] = {"seconds": wall, "cpu_seconds": cpu, "meets_target": cpu <= CONJUGATE_TARGET_S,
+                           "zones": [list(z.x_deg) for z in res.zones if z.flank == "right"],
+                           "tracer": {k: v for k, v in tr.items() if k != "events"},
+                           "tracer_events": len(tr["events"])}
+        out["cases"][case.name] = row
+    out["all_meet_target"] = all(r[m]["meets_target"] for r in out["cases"].values()
+                                 for m in ("precise", "approximate"))
+    return out
+
+
 STAGES = [
     ("conjugate", "pipeline.bench:bench_conjugate"),
+    ("cams", "pipeline.bench:bench_cams"),
     ("backlash", "conjugate.bench_backlash:bench"),
     ("mesh", "meshing.bench:bench"),
     ("fea", "fem.bench:bench"),

@@ -335,7 +335,8 @@ PLOT_METRICS = ("zone1_end_deg", "zone2_start_deg", "cs_rho_concave_mm", "cs_rho
 
 def plot_study(rows: list[dict], study: Study, outdir: Path) -> None:
     """One PNG per varied parameter: every available metric against it, per design (a categorical
-    parameter such as ``mesh.level`` on an axis in the study's order)."""
+    parameter such as ``mesh.level`` on an axis in the study's order; a parameter that only some
+    variants set, such as ``cam.join_deg``, gets none); and, for up to 12 variants, ``variants.png``."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -343,9 +344,11 @@ def plot_study(rows: list[dict], study: Study, outdir: Path) -> None:
 
     from casefile.output import save_figure
 
+    if len(study.variants) <= 12:   # a handful of variants: also side by side
+        plot_variants(rows, study, outdir)
     for par in _parameters(study):
         vals = [r.get(par) for r in rows if r.get("status") == "ok"]
-        if not vals:
+        if not vals or any(v is None for v in vals):   # set in some variants only (e.g. cam.join_deg)
             continue
         cats, prows = None, rows
         if not all(isinstance(v, (int, float)) for v in vals):
@@ -374,6 +377,67 @@ def plot_study(rows: list[dict], study: Study, outdir: Path) -> None:
         fig.suptitle(f"study {study.name}: metrics against {par}")
         fig.tight_layout()
         save_figure(fig, outdir / f"{par.replace('.', '_')}.png")
+
+
+VARIANT_PANELS = (("backlash_mean_um", "backlash_max_um", "no-load backlash (µm): mean, max"),
+                  ("cs_rho_concave_mm", "cs_rho_convex_mm", "fitted CS radii (mm): concave, convex"),
+                  ("load_fs_vm_max_mpa", "root_stress_max_mpa", "loaded FS (MPa): max von Mises, max root stress"),
+                  ("loaded_pairs", None, "loaded tooth pairs"))
+
+
+def _variant_label(overrides: dict) -> str:
+    keep = {k: v for k, v in overrides.items() if k != "mesh.level"}
+    return "\n".join(f"{k.split('.')[-1]}={v}" for k, v in keep.items()) or "base"
+
+
+def plot_variants(rows: list[dict], study: Study, outdir: Path) -> None:
+    """A list-of-variants study side by side (``variants.png``): each variant's conjugate zones (x of
+    the design's own method, deg) as bars, then backlash, CS radii and FEA stresses per design
+    (panels without data, e.g. before the FEA ran, are left out)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from casefile.output import save_figure
+
+    ok = [r for r in rows if r.get("status") == "ok"]
+    if not ok:
+        return
+    labels = [_variant_label(v.overrides) for v in study.variants]
+    panels = [p for p in VARIANT_PANELS if any(isinstance(r.get(p[0]), (int, float)) for r in ok)]
+    fig, axes = plt.subplots(1 + len(panels), 1, figsize=(max(7, 1.9 * len(labels)), 2.8 * (1 + len(panels))),
+                             squeeze=False)
+    designs = (("precise", "C0", -0.18), ("approximate", "C1", 0.18))
+    ax = axes[0, 0]
+    for design, col, off in designs:
+        for r in ok:
+            if r.get("design") != design:
+                continue
+            for k in (1, 2):
+                lo, hi = r.get(f"zone{k}_start_deg"), r.get(f"zone{k}_end_deg")
+                if isinstance(lo, (int, float)) and isinstance(hi, (int, float)):
+                    ax.plot([r["variant"] + off] * 2, [lo, hi], color=col, lw=7, solid_capstyle="butt",
+                            label=design if (k == 1 and r["variant"] == ok[0]["variant"]) else None)
+    ax.set_ylabel("conjugate zones (deg)")
+    ax.set_title(f"study {study.name}: zones (first two per flank), precise vs approximate design", fontsize=9)
+    for ax, (m1, m2, title) in zip(axes[1:, 0], panels):
+        for design, col, off in designs:
+            for met, hatch, dx in ((m1, None, -0.09), (m2, "//", 0.09)):
+                if met is None:
+                    continue
+                pts = [(r["variant"] + off + dx, r[met]) for r in ok
+                       if r.get("design") == design and isinstance(r.get(met), (int, float))]
+                if pts:
+                    xs, ys = zip(*pts)
+                    ax.bar(xs, ys, width=0.17, color=col, hatch=hatch, alpha=0.8, edgecolor="k", lw=0.4)
+        ax.set_ylabel(title, fontsize=8)
+    for ax in axes[:, 0]:
+        ax.set_xticks(range(len(labels)), labels, fontsize=8)
+        ax.grid(alpha=0.3, axis="y")
+    axes[0, 0].legend(fontsize=8, loc="upper left")
+    fig.tight_layout()
+    save_figure(fig, outdir / "variants.png")
 
 
 def main(argv=None) -> int:
