@@ -206,10 +206,10 @@ class Kinematics:
 def rotate(beta: np.ndarray, xy: np.ndarray) -> np.ndarray:
     """R(β)·xy with R(θ) = [[cos θ, sin θ], [−sin θ, cos θ]]; broadcasts over leading axes."""
     c, s = np.cos(beta), np.sin(beta)
-    return np.stack([c * xy[..., 0] + s * xy[..., 1], -s * xy[..., 0] + c * xy[..., 1]], -1)
+    return _vec(c * xy[..., 0] + s * xy[..., 1], -s * xy[..., 0] + c * xy[..., 1])
 
 
 def rotate_t(beta: np.ndarray, xy: np.ndarray) -> np.ndarray:
     """R(β)ᵀ·xy (the inverse rotation)."""
     c, s = np.cos(beta), np.sin(beta)
-    return np.stack([c * xy[..., 0] - s * xy[..., 1], s * xy[..., 0] + c * xy[..., 1]], -1)
+    return _vec(c * xy[..., 0] - s * xy[..., 1], s * xy[..., 0] + c * xy[..., 1])

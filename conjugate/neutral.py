@@ -17,8 +17,9 @@ Shapes (all with the major-axis deformation set by w0 = w0*·m):
   joins, so the curve has two smooth *pieces* (0: major arcs, 1: minor arcs).
 
 Common interface: ``radius(φ, order, piece)`` → (order + 1, …) array ρ, ρ', ρ'', ρ''' (exact);
-``arc_length(φ, piece)`` s(φ) = ∫0^φ √(ρ² + ρ'²) dφ for any φ; ``radius_integral(φ)`` ∫0^φ ρ dφ;
-``phi_of_arc_length(s)`` (the inverse); ``perimeter()``, ``area()``, ``curvature(φ)``,
+``arc_length(φ, piece)`` s(φ) = ∫0^φ √(ρ² + ρ'²) dφ for any φ;
+``radius_integral(φ)`` ∫0^φ ρ dφ; ``phi_of_arc_length(s)`` (the inverse); ``perimeter()``,
+``area()``, ``curvature(φ)``,
 ``contour(φ, offset)`` (the inward parallel curve: the cam), ``joins`` (polar angles in (0, π/2)
 where the curvature jumps), ``piece_of(φ)``, ``grown(λ)`` (the same family at deformation λ·w0,
 λ = 0 the circle r_m), ``bending(t, E)`` and ``describe()``. ``piece`` forces the formulas of one
@@ -282,22 +283,25 @@ class Ellipse(NeutralCurve):
         e2, a = self.eps2, self.a
         s2 = np.sin(2 * phi)
         g = 1.0 + e2 * np.sin(phi) ** 2
-        g1, g2, g3 = e2 * s2, 2 * e2 * np.cos(2 * phi), -4 * e2 * s2
-        out = [a * g**-0.5]
+        out = np.empty((order + 1,) + phi.shape)
+        out[0] = a * g**-0.5
         if order >= 1:
-            out.append(-0.5 * a * g**-1.5 * g1)
+            g1, gm15 = e2 * s2, g**-1.5
+            out[1] = -0.5 * a * gm15 * g1
         if order >= 2:
-            out.append(0.75 * a * g**-2.5 * g1**2 - 0.5 * a * g**-1.5 * g2)
+            g2, gm25 = 2 * e2 * np.cos(2 * phi), g**-2.5
+            out[2] = 0.75 * a * gm25 * g1**2 - 0.5 * a * gm15 * g2
         if order >= 3:
-            out.append(-1.875 * a * g**-3.5 * g1**3 + 2.25 * a * g**-2.5 * g1 * g2 - 0.5 * a * g**-1.5 * g3)
-        return np.stack(out)
+            g3 = -4 * e2 * s2
+            out[3] = -1.875 * a * g**-3.5 * g1**3 + 2.25 * a * gm25 * g1 * g2 - 0.5 * a * gm15 * g3
+        return out
 
     def arc_length(self, phi: np.ndarray, piece: int | None = None) -> np.ndarray:
-        """s(φ) = ∫0^φ sqrt(r² + ṙ²) dφ = b·E(τ, −ε²), τ = atan2(a sin φ, b cos φ), for |φ| ≤ π/2;
-        beyond, s(φ + nπ) = s(φ) + n·P/2."""
+        """s(φ) = ∫0^φ sqrt(r² + ṙ²) dφ = b·E(τ, −ε²), τ = atan2(a sin φ, b cos φ), continuous for
+        |φ| < π; beyond, s(φ + nπ) = s(φ) + n·P/2."""
         phi = np.asarray(phi, dtype=float)
-        n = np.round(phi / np.pi)
-        if np.any(n):
+        if phi.size and not (np.abs(phi) < np.pi).all():
+            n = np.round(phi / np.pi)
             return self.arc_length(phi - n * np.pi) + n * (0.5 * self.perimeter())
         tau = np.arctan2(self.a * np.sin(phi), self.b * np.cos(phi))
         return self.b * special.ellipeinc(tau, -self.eps2)

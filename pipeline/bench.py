@@ -58,13 +58,13 @@ def bench_conjugate(case_path: str) -> dict:
     return out
 
 
-CONJUGATE_TARGET_S = 1.0   # issue 18: the conjugate stage of either method on any shipped cam
+CONJUGATE_TARGET_S = 1.0   # issue 18: the conjugate stage, both methods together, on any shipped cam
 
 
 def bench_cams(case_path: str) -> dict:
     """Conjugate stage of both methods on every shipped case (cases/*.toml: the ellipse, cosine and
     four-arc cams): wall and CPU time (best of 3; CPU time is the honest figure on a shared machine),
-    the tracer's counts, and the target ≤ CONJUGATE_TARGET_S per method."""
+    the tracer's counts, and the target: both methods together ≤ CONJUGATE_TARGET_S (CPU)."""
     from conjugate.solver import solve
 
     out = {"target_s": CONJUGATE_TARGET_S, "cases": {}}
@@ -79,13 +79,14 @@ def bench_cams(case_path: str) -> dict:
                 res = solve(case, method)
                 wall, cpu = min(wall, time.perf_counter() - t0), min(cpu, time.process_time() - c0)
             tr = res.trace.to_dict()
-            row[method] = {"seconds": wall, "cpu_seconds": cpu, "meets_target": cpu <= CONJUGATE_TARGET_S,
+            row[method] = {"seconds": wall, "cpu_seconds": cpu,
                            "zones": [list(z.x_deg) for z in res.zones if z.flank == "right"],
                            "tracer": {k: v for k, v in tr.items() if k != "events"},
                            "tracer_events": len(tr["events"])}
+        row["both_cpu_seconds"] = row["precise"]["cpu_seconds"] + row["approximate"]["cpu_seconds"]
+        row["meets_target"] = row["both_cpu_seconds"] <= CONJUGATE_TARGET_S
         out["cases"][case.name] = row
-    out["all_meet_target"] = all(r[m]["meets_target"] for r in out["cases"].values()
-                                 for m in ("precise", "approximate"))
+    out["all_meet_target"] = all(r["meets_target"] for r in out["cases"].values())
     return out
 
 
