@@ -210,9 +210,9 @@ def cam_solutions():
 @pytest.mark.parametrize("method", ["precise", "approximate"])
 def test_points_on_swept_boundary(cam_solutions, shape, method):
     """Valid conjugate points lie on the boundary of the region swept by the tooth (shapely union of
-    tooth polygons every 0.02°: position error ≈ (0.02°)²·r/8 ≈ 1e-9 mm... measured ≤ 0.01 µm), covered
-    ones inside it; every branch point is a root (|f| < 1e-9) or, on a cam-join connector, lies where
-    f jumps across zero."""
+    tooth polygons every 0.02°, outline chords of 2 µm: sagitta 0.7 nm on ρ ≥ 0.63 mm — measured
+    0.0007 µm for every shape; the issue's bound 0.05 µm), covered ones inside it; every branch point
+    is a root (|f| < 1e-9) or, on a cam-join connector, lies where f jumps across zero."""
     from conjugate.envelope import Meshing
     from test_conjugate_zones import swept_region
 
