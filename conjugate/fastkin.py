@@ -48,8 +48,9 @@ class TabulatedEllipse(Ellipse):
         r, rd = self.radius(x, 1)
         return float(x[0]), float(x[1] - x[0]), s, np.hypot(r, rd)
 
-    def arc_length(self, phi: np.ndarray) -> np.ndarray:
-        """s(φ) (mm): the Hermite interpolant on |φ| ≤ π/2, the closed form elsewhere."""
+    def arc_length(self, phi: np.ndarray, piece: int | None = None) -> np.ndarray:
+        """s(φ) (mm): the Hermite interpolant on |φ| ≤ π/2, the closed form elsewhere (an ellipse
+        has one smooth piece: ``piece`` is accepted for the :class:`NeutralCurve` interface)."""
         phi = np.asarray(phi, dtype=float)
         x0, h, s, ds = self._table
         t = (phi - x0) / h
@@ -66,15 +67,20 @@ class TabulatedEllipse(Ellipse):
 
 
 def precise_kinematics(case) -> Kinematics:
-    """The precise kinematics of a case on a :class:`TabulatedEllipse`."""
-    return Kinematics(TabulatedEllipse.inextensible(case.r_m, case.a), case.gear.zf / case.gear.zc, "precise")
+    """The precise kinematics of a case: on a :class:`TabulatedEllipse` for the elliptical cam, on
+    the case's own neutral curve otherwise (whose arc length is already tabulated or closed-form)."""
+    kin = Kinematics.from_case(case, "precise")
+    if case.cam.shape == "ellipse":
+        kin = Kinematics(TabulatedEllipse.inextensible(case.r_m, case.a), kin.ratio, "precise",
+                         kin.deformation)
+    return kin
 
 
 def precise_pose(kin: Kinematics, x: np.ndarray) -> SimpleNamespace:
     """β and p of the precise kinematics at φ1 = x (the formulas of ``Kinematics._precise``)."""
-    ell = kin.ellipse
-    r, r1 = ell.radius(x, 1)
-    phi2 = kin.ratio * ell.arc_length(x) / ell.r_m
+    cv = kin.curve
+    r, r1 = cv.radius(x, 1, kin.piece)[:2]
+    phi2 = kin.ratio * cv.arc_length(x, kin.piece) / cv.r_m
     gamma = x - phi2
     beta = gamma - np.arctan(r1 / r)
     p = r[..., None] * np.stack([np.sin(gamma), np.cos(gamma)], -1)

@@ -11,18 +11,6 @@ from .run import run_design
 from .solver import StepFailed
 
 
-def check_cam_supported(case) -> None:
-    """A non-elliptical cam needs the gear model to build its rigid cam from the case's neutral curve
-    (``CamContour.from_curve(case.neutral, case.gear.t / 2, λ)``, docs/cams.md); a gear model that
-    does so sets ``GENERIC_CAM = True``. Until then such a case is refused here, not run on an ellipse."""
-    from . import gear_model
-
-    if case.cam.shape != "ellipse" and not getattr(gear_model, "GENERIC_CAM", False):
-        raise CaseError("cam.shape", case.cam.shape, "the contact FEA's gear model still builds an elliptical "
-                        "cam (CamContour.grown); it must call CamContour.from_curve(case.neutral, t/2, λ) "
-                        "and set fem.gear_model.GENERIC_CAM = True to run this cam (docs/cams.md)")
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = stage_parser("python -m fem", __doc__.splitlines()[0])
     ap.add_argument("--method", action="append", choices=("precise", "approximate"),
@@ -36,7 +24,6 @@ def main(argv: list[str] | None = None) -> int:
         logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stdout)
     try:
         case = load_case(args.case)
-        check_cam_supported(case)
         for method in args.method or list(case.conjugate.methods):
             s = run_design(case, method, args.out, pictures=not args.no_pictures)
             h = s["steps"]["load"]["metrics"]

@@ -27,9 +27,6 @@ class DofMap:
     def nq(self) -> int:
         return self.T.shape[1]
 
-    def u(self, q: np.ndarray, t: float) -> np.ndarray:
-        return self.T @ q + t * self.u_D
-
     def Cq(self) -> sparse.csr_matrix:
         return (self.C @ self.T).tocsr()
 
@@ -49,9 +46,9 @@ class ConstraintBuilder:
         vals = np.broadcast_to(np.asarray(values, float), dofs.shape)
         self._fixed.update(zip(dofs.tolist(), vals.tolist()))
 
-    def rigid_ring(self, name: str, dofs: np.ndarray, X: np.ndarray, hold_rotation: bool = False) -> None:
+    def rigid_ring(self, name: str, dofs: np.ndarray, X: np.ndarray) -> None:
         """Slave the (2, n) DOFs at reference points X (2, n) to a ring rotation θ named ``name``."""
-        self._ring.append((name, np.asarray(dofs), np.asarray(X, float), hold_rotation))
+        self._ring.append((name, np.asarray(dofs), np.asarray(X, float)))
 
     def row(self, name: str, dofs: np.ndarray, coefs: np.ndarray) -> None:
         """Linear constraint Σ coefs·u[dofs] = 0 (duplicate DOFs are summed)."""
@@ -67,14 +64,11 @@ class ConstraintBuilder:
             uD[fd] = np.fromiter(self._fixed.values(), dtype=float)
         ring_rows, ring_cols, ring_vals = [], [], []
         extra = {}
-        free = np.flatnonzero(kind == 0)
-        for name, dofs, X, _ in self._ring:
+        for _, dofs, _ in self._ring:
             kind[dofs.ravel()] = 2
         free = np.flatnonzero(kind == 0)
         ncol = free.size
-        for name, dofs, X, hold in self._ring:
-            if hold:
-                continue
+        for name, dofs, X in self._ring:
             extra[name] = ncol
             ring_rows += [dofs[0], dofs[1]]
             ring_vals += [-X[1], X[0]]

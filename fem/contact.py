@@ -297,11 +297,6 @@ class ContactPair:
             return 0.0
         return float(max(0.0, -np.min(st.gn[st.node_ok])))
 
-    def point_penetration(self, st: ContactState) -> float:
-        """Largest pointwise penetration max(−g_q) where the pressure is positive (mm)."""
-        m = st.p > 0
-        return float(max(0.0, -np.min(st.g[m]))) if m.any() else 0.0
-
     def force_vector(self, st: ContactState) -> np.ndarray:
         """(2,) resultant contact force on the slave (N)."""
         return np.array([np.sum(self.w * st.p * st.normal[0]), np.sum(self.w * st.p * st.normal[1])])

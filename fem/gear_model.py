@@ -92,7 +92,7 @@ class GearFEA:
         cb.rigid_ring("theta_cs", model.node_dofs(nodes), X[:, nodes])
         dm = cb.build()
         E = f.E_fs
-        cam = ContactPair("fs_bore-cam", bore, CamContour.grown(case.r_m, case.a, case.gear.t / 2, 0.0),
+        cam = ContactPair("fs_bore-cam", bore, CamContour.from_curve(case.neutral, case.gear.t / 2, 0.0),
                           f.face_width, model.ndof, eps=f.penalty_factor * E / case.r_m)
         fl = ContactPair("fs-cs flanks", Surface.from_model(model, FS_SLAVE),
                          Surface.from_model(model, CS_MASTER), f.face_width, model.ndof,
@@ -114,7 +114,7 @@ class GearFEA:
     # ---------------------------------------------------------------- steps
     def _cam_at(self, lam: float) -> None:
         c = self.case
-        self.cam.master = CamContour.grown(c.r_m, c.a, c.gear.t / 2, lam)
+        self.cam.master = CamContour.from_curve(c.neutral, c.gear.t / 2, lam)
 
     def run_assembly(self) -> list[dict]:
         f = self.case.fea

@@ -28,19 +28,6 @@ class RigidPlane:
 
 
 @dataclass(frozen=True)
-class RigidDisk:
-    """Rigid disk of radius R about ``center``; the slave lies outside."""
-
-    center: tuple[float, float]
-    radius: float
-
-    def gap(self, x: np.ndarray):
-        d = x - np.asarray(self.center, float)[:, None]
-        r = np.hypot(d[0], d[1])
-        return r - self.radius, d / r, 1.0 / r
-
-
-@dataclass(frozen=True)
 class CamContour:
     """Rigid cam: the inward parallel curve at ``offset`` of the neutral curve, mm.
 

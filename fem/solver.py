@@ -6,8 +6,11 @@ C_q q + t·C u_D = 0, with u = T q + t·u_D, by Newton on the saddle system
     [Tᵀ(K + K_c)T   C_qᵀ] [Δq]   [−R]
     [C_q            0   ] [μ ] = [−r_c]
 
-(consistent tangent, active set re-evaluated every iteration, backtracking line search on the
-residual norm). Around Newton, Uzawa updates of the contact multipliers (λ ← p) run until the
+(the tangent K_c keeps the normal-gap term εGᵀG of the active points and drops the second
+variation of the gap (the curvature term is optional, ``ContactPair.curvature_tangent``), so it is
+not the consistent tangent and convergence is not quadratic near a converged active set; the active
+set is re-evaluated every iteration; the step length is found by an Illinois regula-falsi search
+for the zero of the energy's directional derivative R(q + α·dq)·dq, see :meth:`Problem._line_search`). Around Newton, Uzawa updates of the contact multipliers (λ ← p) run until the
 largest penetration (and any pressurised gap) is below ``max_penetration`` and, on pairs that
 check it, the pressure the remaining penetration stands for is at most ``pressure_rtol`` of the
 pair's peak pressure (``ContactPair.pressure_error``); a pair whose violation

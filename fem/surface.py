@@ -109,9 +109,6 @@ class Surface:
                        np.concatenate([-cY.ravel(), cX.ravel()]))
         return rows
 
-    def measure(self) -> float:
-        return float(self.length.sum())
-
 
 def pressure_load(surface: Surface, pressure: float, thickness: float, ndof: int, nq: int = 4) -> np.ndarray:
     """Consistent nodal forces (N) of a uniform pressure (MPa) on the reference surface.
