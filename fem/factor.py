@@ -1,36 +1,37 @@
-"""Sparse direct factorisations behind one small interface: ``factorize(A).solve(b)``.
+"""Sparse symmetric factorisations that keep their symbolic analysis: ``Cholesky``.
 
-Two backends, chosen once per process (``backend()``):
+The contact solver factorises many matrices with one sparsity pattern (the stiffness plus the
+contact couplings of a step), so the ordering and symbolic factorisation are done once per pattern
+(:meth:`Cholesky.analyse`) and only the numeric factorisation is repeated (:meth:`Cholesky.factor`).
 
-- ``pardiso``: Intel MKL PARDISO through pypardiso, symmetric positive definite mode (Cholesky,
-  upper triangle, minimum-degree ordering, one MKL thread unless MKL_NUM_THREADS says otherwise).
-  Measured on the dca160 default mesh (834 k unknowns, one thread): factorisation 3.4 s, one
-  solve 0.13 s (0.09 s per right-hand side in blocks of 20); METIS ordering was slower here
-  (5.3 s). If the matrix is not positive definite (e.g. with the optional curvature tangent),
-  the symmetric indefinite mode (Bunch–Kaufman with pivot perturbation) is used instead; the
-  caller's Krylov refinement removes the perturbation's error.
+Two backends, chosen once per process (:func:`backend`):
+
+- ``pardiso``: Intel MKL PARDISO called directly through ctypes (pypardiso only locates the MKL
+  runtime): symmetric positive definite mode (Cholesky, upper triangle), minimum-degree ordering
+  (phase 11 once per pattern), numeric factorisation (phase 22), solves (phase 33) with the 1-based
+  index arrays kept between calls. If a numeric factorisation finds a non-positive pivot the
+  symmetric indefinite mode (Bunch-Kaufman, pivot perturbation 1e-8) is analysed and used instead.
 - ``superlu``: scipy's SuperLU in symmetric mode (minimum degree on AᵀA + A, no off-diagonal
-  pivoting): 12.7 s and 0.33 s on the same matrix. Used where MKL has no wheel (not x86-64) or
-  when ``FEM_FACTOR=superlu`` is set (the tests run the linear-solver checks on both).
-
-Both are backward stable to the same level on our matrices (measured relative residual 2.2e-6 vs
-2.5e-6 for a random right-hand side on the default gear tangent: the conditioning, not the
-backend, sets it).
+  pivoting); it has no separate symbolic phase, so :meth:`factor` does everything. Used where MKL
+  has no wheel (not x86-64) or when ``FEM_FACTOR=superlu`` is set (the tests run both).
 """
 from __future__ import annotations
 
+import ctypes
 import os
+import time
 
 import numpy as np
 from scipy import sparse
 from scipy.sparse import linalg as spla
 
 _BACKEND: str | None = None
+_MKL = None
 
 
 def backend() -> str:
-    """The backend of this process: ``FEM_FACTOR`` if set (pardiso|superlu), else pardiso if
-    pypardiso imports and finds MKL, else superlu."""
+    """The backend of this process: ``FEM_FACTOR`` if set (pardiso|superlu), else pardiso if MKL's
+    runtime is found, else superlu."""
     global _BACKEND
     if _BACKEND is None:
         want = os.environ.get("FEM_FACTOR", "auto").lower()
@@ -38,9 +39,7 @@ def backend() -> str:
             raise ValueError(f"FEM_FACTOR = {want!r}: must be auto, pardiso or superlu")
         if want in ("auto", "pardiso"):
             try:
-                import pypardiso  # noqa: F401
-
-                pypardiso.PyPardisoSolver()  # finds mkl_rt or raises ImportError
+                _mkl()
                 _BACKEND = "pardiso"
             except ImportError:
                 if want == "pardiso":
@@ -51,66 +50,161 @@ def backend() -> str:
     return _BACKEND
 
 
-class SuperLUFactor:
-    """SuperLU of a square sparse matrix (symmetric mode)."""
-
-    name = "superlu"
-
-    def __init__(self, A: sparse.spmatrix):
-        self._lu = spla.splu(sparse.csc_matrix(A), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                             options={"SymmetricMode": True})
-
-    def solve(self, b: np.ndarray) -> np.ndarray:
-        return self._lu.solve(b)
-
-    def free(self) -> None:
-        self._lu = None
-
-
-class PardisoFactor:
-    """MKL PARDISO Cholesky (or LDLᵀ) of a symmetric sparse matrix; only its upper triangle is used."""
-
-    name = "pardiso"
-
-    def __init__(self, A: sparse.spmatrix):
+def _mkl():
+    """MKL's ``pardiso`` entry point (ctypes), located by pypardiso's search of the environment."""
+    global _MKL
+    if _MKL is None:
         import pypardiso
-        from pypardiso.pardiso_wrapper import PyPardisoError
 
-        M = sparse.triu(sparse.csr_matrix(A), format="csr")
-        M.sum_duplicates()
-        M.sort_indices()
-        if np.any(np.diff(M.indptr) == 0):
+        f = pypardiso.PyPardisoSolver().libmkl.pardiso   # raises ImportError without mkl_rt
+        P = ctypes.POINTER
+        f.argtypes = [P(ctypes.c_int64), P(ctypes.c_int32), P(ctypes.c_int32), P(ctypes.c_int32),
+                      P(ctypes.c_int32), P(ctypes.c_int32), ctypes.c_void_p, P(ctypes.c_int32),
+                      P(ctypes.c_int32), P(ctypes.c_int32), P(ctypes.c_int32), P(ctypes.c_int32),
+                      P(ctypes.c_int32), ctypes.c_void_p, ctypes.c_void_p, P(ctypes.c_int32)]
+        f.restype = None
+        _MKL = f
+    return _MKL
+
+
+_PARDISO_ERRORS = {-1: "input inconsistent", -2: "not enough memory", -3: "reordering problem",
+                   -4: "zero pivot, numerical factorisation or iterative refinement problem",
+                   -5: "unclassified (internal) error", -6: "reordering failed", -7: "diagonal matrix is singular",
+                   -8: "32-bit integer overflow", -9: "not enough memory for OOC", -10: "error opening OOC files",
+                   -11: "read/write error with OOC files"}
+
+
+class PardisoError(RuntimeError):
+    def __init__(self, code: int, phase: int):
+        self.code, self.phase = code, phase
+        super().__init__(f"PARDISO phase {phase} failed with error {code}: {_PARDISO_ERRORS.get(code, '?')}")
+
+
+def upper_csr(A: sparse.spmatrix) -> sparse.csr_matrix:
+    """The upper triangle (diagonal included) of a square sparse matrix as canonical CSR."""
+    M = sparse.triu(sparse.csr_matrix(A), format="csr")
+    M.sum_duplicates()
+    M.sort_indices()
+    return M
+
+
+class Cholesky:
+    """Factorisation of symmetric matrices sharing one sparsity pattern.
+
+    Usage: ``c = Cholesky(); c.analyse(U)`` with U the upper-triangular CSR pattern (its values are
+    ignored), then ``c.factor(data)`` for every matrix whose upper triangle has the values ``data``
+    in U's layout, and ``c.solve(b)`` with b of shape (n,) or (n, k).
+    """
+
+    def __init__(self, which: str | None = None):
+        self.name = which or backend()
+        self.n = 0
+        self.stats = {"analyses": 0, "analysis_time_s": 0.0, "factorizations": 0, "factor_time_s": 0.0,
+                      "solves": 0, "solve_rhs": 0, "solve_time_s": 0.0}
+        self._pt = None
+        self._lu = None
+        self.mtype = 2
+
+    # ------------------------------------------------------------------ pattern
+    def analyse(self, U: sparse.csr_matrix) -> None:
+        """Ordering and symbolic factorisation of the pattern of U (upper triangle, canonical CSR)."""
+        t0 = time.perf_counter()
+        self.free()
+        if U.shape[0] != U.shape[1]:
+            raise ValueError("matrix must be square")
+        if np.any(np.diff(U.indptr) == 0):
             raise RuntimeError("matrix has an empty row: singular")
-        self._M = M
-        last = None
-        for mtype in (2, -2):  # SPD first; symmetric indefinite if a pivot is not positive
-            s = pypardiso.PyPardisoSolver(mtype=mtype)
-            s.set_iparm(1, 1)   # user-supplied iparm
-            s.set_iparm(2, 0)   # minimum degree ordering (faster than METIS on these meshes)
-            s.set_iparm(10, 8)  # pivot perturbation 1e-8 (indefinite mode only)
-            s.set_iparm(11, 0 if mtype == 2 else 1)   # scaling (indefinite mode only)
-            s.set_iparm(13, 0 if mtype == 2 else 1)   # weighted matching (indefinite mode only)
+        self.n = U.shape[0]
+        self._indptr, self._indices = U.indptr, U.indices
+        self._data = np.zeros(U.nnz)
+        if self.name == "pardiso":
+            self._ia = (U.indptr + 1).astype(np.int32)
+            self._ja = (U.indices + 1).astype(np.int32)
+            self._analyse_pardiso(2)
+        self.stats["analyses"] += 1
+        self.stats["analysis_time_s"] += time.perf_counter() - t0
+
+    def _analyse_pardiso(self, mtype: int) -> None:
+        self.mtype = mtype
+        self._pt = np.zeros(64, dtype=np.int64)
+        ip = np.zeros(64, dtype=np.int32)
+        ip[0] = 1      # user-supplied iparm
+        ip[1] = 0      # minimum-degree ordering (faster than METIS on these 2D meshes)
+        if mtype == -2:
+            ip[9] = 8  # pivot perturbation 1e-8
+            ip[10] = 1  # scaling
+            ip[12] = 1  # weighted matching
+        self._iparm = ip
+        self._call(11, np.zeros((self.n, 1)), 1)
+
+    def _call(self, phase: int, b: np.ndarray, nrhs: int) -> np.ndarray:
+        x = np.zeros_like(b)
+        err = ctypes.c_int32(0)
+        i32 = ctypes.c_int32
+        P = ctypes.POINTER
+        _mkl()(self._pt.ctypes.data_as(P(ctypes.c_int64)), ctypes.byref(i32(1)), ctypes.byref(i32(1)),
+               ctypes.byref(i32(self.mtype)), ctypes.byref(i32(phase)), ctypes.byref(i32(self.n)),
+               self._data.ctypes.data, self._ia.ctypes.data_as(P(i32)), self._ja.ctypes.data_as(P(i32)),
+               np.zeros(1, np.int32).ctypes.data_as(P(i32)), ctypes.byref(i32(nrhs)),
+               self._iparm.ctypes.data_as(P(i32)), ctypes.byref(i32(0)), b.ctypes.data, x.ctypes.data,
+               ctypes.byref(err))
+        if err.value != 0:
+            raise PardisoError(err.value, phase)
+        return x
+
+    # ------------------------------------------------------------------ values
+    def factor(self, data: np.ndarray) -> None:
+        """Numeric factorisation of the matrix with upper-triangle values ``data`` (U's layout)."""
+        t0 = time.perf_counter()
+        if self.n == 0:
+            raise RuntimeError("Cholesky.factor before analyse")
+        self._data = np.ascontiguousarray(data, dtype=float)
+        if self.name == "pardiso":
             try:
-                s.set_phase(12)
-                s._call_pardiso(M, np.zeros((M.shape[0], 1)))
-                self._s, self.mtype = s, mtype
-                return
-            except PyPardisoError as exc:
-                last = exc
-                s.free_memory(everything=True)
-        raise RuntimeError(f"PARDISO factorisation failed: {last}")
+                self._call(22, np.zeros((self.n, 1)), 1)
+            except PardisoError as exc:
+                if self.mtype != 2 or exc.code != -4:
+                    raise
+                self._release()
+                self._analyse_pardiso(-2)      # not positive definite: LDLᵀ with pivot perturbation
+                self.stats["analyses"] += 1
+                self._call(22, np.zeros((self.n, 1)), 1)
+        else:
+            U = sparse.csr_matrix((self._data, self._indices, self._indptr), shape=(self.n, self.n))
+            A = (U + sparse.triu(U, k=1).T).tocsc()
+            self._lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                                 options={"SymmetricMode": True})
+        self.stats["factorizations"] += 1
+        self.stats["factor_time_s"] += time.perf_counter() - t0
 
     def solve(self, b: np.ndarray) -> np.ndarray:
-        # pypardiso's public solve() hashes the whole matrix on every call to decide whether to
-        # refactorise; phase 33 (solve with the stored factor) is called directly instead
-        # (pypardiso is pinned in requirements.lock)
-        self._s.set_phase(33)
-        return self._s._call_pardiso(self._M, np.asfortranarray(b, dtype=float))
+        """A⁻¹b for b of shape (n,) or (n, k)."""
+        t0 = time.perf_counter()
+        b = np.asarray(b, dtype=float)
+        one = b.ndim == 1
+        B = b[:, None] if one else b
+        if self.name == "pardiso":
+            X = self._call(33, np.asfortranarray(B), B.shape[1])
+        else:
+            X = self._lu.solve(np.asarray(B))
+        self.stats["solves"] += 1
+        self.stats["solve_rhs"] += B.shape[1]
+        self.stats["solve_time_s"] += time.perf_counter() - t0
+        return np.ascontiguousarray(X[:, 0] if one else X)
+
+    # ------------------------------------------------------------------ memory
+    def _release(self) -> None:
+        if self._pt is not None and self.name == "pardiso":
+            try:
+                self._call(-1, np.zeros((1, 1)), 1)
+            except PardisoError:
+                pass
+        self._pt = None
 
     def free(self) -> None:
-        if getattr(self, "_s", None) is not None:
-            self._s.free_memory(everything=True)
-            self._s = None
+        """Release the factor and the analysis."""
+        self._release()
+        self._lu = None
 
     def __del__(self):
         try:
@@ -119,7 +213,10 @@ class PardisoFactor:
             pass
 
 
-def factorize(A: sparse.spmatrix, which: str | None = None):
-    """Factorise a symmetric sparse matrix with ``which`` (default: :func:`backend`)."""
-    which = which or backend()
-    return PardisoFactor(A) if which == "pardiso" else SuperLUFactor(A)
+def factorize(A: sparse.spmatrix, which: str | None = None) -> Cholesky:
+    """Analyse and factorise one symmetric sparse matrix (a convenience for one-off solves)."""
+    U = upper_csr(A)
+    c = Cholesky(which)
+    c.analyse(U)
+    c.factor(U.data)
+    return c

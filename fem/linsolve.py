@@ -5,7 +5,9 @@ between Uzawa updates nothing changes. So a factorisation of one tangent is kept
 preconditioner of GMRES on the current tangent; it is refreshed only when GMRES needs more than
 ``max_krylov`` iterations (or fails). SuperLU runs in symmetric mode (minimum degree on AᵀA+A, no
 off-diagonal pivoting), ~15× faster than its default partial pivoting for these matrices; MKL
-PARDISO's Cholesky is ~4× faster again (:mod:`fem.factor`). With
+PARDISO's Cholesky is ~4× faster again (:mod:`fem.factor`). The ordering and symbolic analysis are
+kept between factorisations (:class:`AnalysedPattern`): a tangent whose pattern lies inside the
+pattern already analysed (the union of the patterns met so far) is only refactorised numerically. With
 multiplier rows (saddle point) the stiffness block is stabilised and the constraints are solved by
 a small bordered system (see :meth:`factor`).
 """
@@ -17,7 +19,65 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse import linalg as spla
 
-from .factor import factorize
+from .factor import Cholesky, upper_csr
+
+
+class AnalysedPattern:
+    """One :class:`~fem.factor.Cholesky` analysed on a pattern that grows to the union of the
+    patterns of the matrices factorised through it.
+
+    The contact couplings of a penalty tangent come and go with the active set; re-ordering the
+    whole matrix for each of them cost 2.7 s of 6.3 s per factorisation on the coarse dca160 mesh.
+    A matrix whose upper-triangle pattern is contained in the analysed one is scattered into that
+    layout (explicit zeros where it has no entry) and factorised numerically only; a matrix with a
+    new entry triggers one analysis of the union. The factor is exact in both cases: the zeros
+    only add (harmless) fill.
+    """
+
+    def __init__(self, which: str | None = None):
+        self.chol = Cholesky(which)
+        self.name = self.chol.name
+        self._keys = None          # sorted int64 keys row·n + col of the analysed pattern
+        self._last = None          # (indptr, indices, positions) of the last matrix scattered
+
+    @staticmethod
+    def _key(U: sparse.csr_matrix) -> np.ndarray:
+        rows = np.repeat(np.arange(U.shape[0], dtype=np.int64), np.diff(U.indptr))
+        return rows * U.shape[0] + U.indices
+
+    def factor(self, A: sparse.spmatrix) -> Cholesky:
+        """Numeric factorisation of A (symmetric; its upper triangle is read); returns the factor."""
+        U = upper_csr(A)
+        if self._keys is not None and self._keys.size and U.shape[0] != self.chol.n:
+            self._keys = None
+        last = self._last
+        if last is not None and np.array_equal(U.indptr, last[0]) and np.array_equal(U.indices, last[1]):
+            pos = last[2]
+        else:
+            pos = None
+            key = self._key(U)
+            if self._keys is not None:
+                p = np.minimum(np.searchsorted(self._keys, key), self._keys.size - 1)
+                if np.array_equal(self._keys[p], key):
+                    pos = p
+            if pos is None:  # a new entry: analyse the union of the old and new patterns
+                P = sparse.csr_matrix((np.ones(U.nnz), U.indices, U.indptr), shape=U.shape)
+                if self._keys is not None:
+                    r, c = np.divmod(self._keys, U.shape[0])
+                    P = P + sparse.csr_matrix((np.ones(r.size), (r, c)), shape=U.shape)
+                P = upper_csr(P)
+                self.chol.analyse(P)
+                self._keys = self._key(P)
+                pos = np.searchsorted(self._keys, key)
+            self._last = (U.indptr.copy(), U.indices.copy(), pos)
+        data = np.zeros(self._keys.size)
+        data[pos] = U.data
+        self.chol.factor(data)
+        return self.chol
+
+    def free(self) -> None:
+        self.chol.free()
+        self._keys, self._last = None, None
 
 
 class ReusedFactorSolver:
@@ -30,8 +90,10 @@ class ReusedFactorSolver:
         self.rtol, self.max_krylov, self.accept = rtol, max_krylov, accept
         self.lu = None
         self.backend = backend
+        self.pattern = AnalysedPattern(backend)
         self.refresh_next = False
-        self.stats = {"factorizations": 0, "factor_time_s": 0.0, "krylov_iterations": 0,
+        self.stats = {"factorizations": 0, "factor_time_s": 0.0, "analyses": 0, "analysis_time_s": 0.0,
+                      "krylov_iterations": 0,
                       "solves": 0, "solve_time_s": 0.0, "inexact_solves": 0}
 
     def factor(self, A: sparse.spmatrix) -> None:
@@ -64,7 +126,7 @@ class ReusedFactorSolver:
                                   shape=(len(springs), nk))
             A11 = A11 + k * (S.T @ S)
             self._free()
-            self.lu = factorize(A11, self.backend)
+            self.lu = self.pattern.factor(A11)
             Bp = sparse.vstack([B, -S]).tocsr()
             Z = self.lu.solve(np.asarray(Bp.T.todense()))
             Dp = np.zeros((Bp.shape[0], Bp.shape[0]))
@@ -77,14 +139,20 @@ class ReusedFactorSolver:
             self.Hg, self.Hs = g, H * g[:, None] * g[None, :]
         else:
             self._free()
-            self.lu = factorize(A11, self.backend)
+            self.lu = self.pattern.factor(A11)
         self.stats["factorizations"] += 1
         self.stats["factor_time_s"] += time.perf_counter() - t0
+        self.stats["analyses"] = self.pattern.chol.stats["analyses"]
+        self.stats["analysis_time_s"] = self.pattern.chol.stats["analysis_time_s"]
 
     def _free(self) -> None:
-        if self.lu is not None:
-            self.lu.free()
-            self.lu = None
+        """Forget the numeric factor (the next solve refactorises); the analysis is kept."""
+        self.lu = None
+
+    def release(self) -> None:
+        """Free the factor and the analysis (memory)."""
+        self.lu = None
+        self.pattern.free()
 
     def _springs(self, C: sparse.csr_matrix) -> np.ndarray:
         """Stabilising DOFs: for every triple of rows (ux, uy, rot) of a curve, the x-DOF of largest

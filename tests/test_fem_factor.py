@@ -62,3 +62,38 @@ def test_backend_rejects_bad_env(monkeypatch):
     monkeypatch.setenv("FEM_FACTOR", "umfpack")
     with pytest.raises(ValueError, match="FEM_FACTOR"):
         factor.backend()
+
+
+@pytest.mark.parametrize("which", BACKENDS)
+def test_analysed_pattern_reuses_the_analysis_exactly(which):
+    """Penalty-like couplings (e_i − e_j)(e_i − e_j)ᵀ added to the stiffness and removed again:
+    the first new pattern is analysed once (the union), the original matrix (a sub-pattern) and a
+    repeat of the coupled one are only refactorised, and every solve matches the dense solution
+    (1e-8, the bound of test_factor_matches_dense)."""
+    from fem.linsolve import AnalysedPattern
+
+    A = _stiffness()
+    n = A.shape[0]
+    rng = np.random.default_rng(3)
+    i, j = rng.integers(0, n, 6), rng.integers(0, n, 6)
+    D = sparse.csr_matrix((np.r_[np.ones(6), -np.ones(6)], (np.r_[np.arange(6), np.arange(6)], np.r_[i, j])),
+                          shape=(6, n))
+    M = (A + 0.01 * float(A.diagonal().max()) * (D.T @ D)).tocsr()
+    b = rng.standard_normal(n)
+    ap = AnalysedPattern(which)
+    for mat, analyses in ((M, 1), (A, 1), (M, 1), (A, 1)):
+        x = ap.factor(mat).solve(b)
+        x_ref = np.linalg.solve(mat.toarray(), b)
+        assert np.abs(x - x_ref).max() / np.abs(x_ref).max() < 1e-8
+        if which == "pardiso":
+            assert ap.chol.stats["analyses"] == analyses
+    i2 = (i + 7) % n  # a coupling outside the analysed pattern: one more analysis (of the union)
+    D2 = sparse.csr_matrix((np.r_[1.0, -1.0], ([0, 0], [i2[0], j[0] if j[0] != i2[0] else (j[0] + 1) % n])),
+                           shape=(1, n))
+    M2 = (A + 0.01 * float(A.diagonal().max()) * (D2.T @ D2)).tocsr()
+    x = ap.factor(M2).solve(b)
+    x_ref = np.linalg.solve(M2.toarray(), b)
+    assert np.abs(x - x_ref).max() / np.abs(x_ref).max() < 1e-8
+    if which == "pardiso":
+        assert ap.chol.stats["analyses"] == 2
+    ap.free()
