@@ -31,6 +31,10 @@ def main(argv: list[str] | None = None) -> int:
             if z.flank == "right":
                 print(f"    zone {z.x_deg[0]:9.4f}° .. {z.x_deg[1]:9.4f}°  ends {z.ends[0]}/{z.ends[1]}"
                       f"  segments {'+'.join(z.segments)}")
+        for z in res.edge_zones:
+            if z.flank == "right":
+                print(f"    edge  {z.x_deg[0]:9.4f}° .. {z.x_deg[1]:9.4f}°  ends {z.ends[0]}/{z.ends[1]}"
+                      f"  segments {'+'.join(z.segments)}")
     return 0
 
 

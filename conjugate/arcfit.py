@@ -26,6 +26,7 @@ tooth at a conjugate point: the backlash is then ≥ 0 and bounded by the larges
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -170,6 +171,7 @@ class FitResult:
     lsq: FlankFit               # the unconstrained least-squares fit (for comparison)
     lsq_deviation_um: np.ndarray
     iterations: int
+    optimizer: dict | None = None    # clearance mode: SLSQP status, message, restarts, margins (µm)
 
     @property
     def max_um(self) -> float:
@@ -184,7 +186,7 @@ _SCALE = np.array([UM, UM, 1e-3, UM, UM, UM])  # µm for lengths, mrad for the a
 
 
 def fit_flank(q: np.ndarray, mode: str = "clearance", x0: np.ndarray | None = None,
-              keep_out: np.ndarray | None = None) -> FitResult:
+              keep_out: np.ndarray | list | None = None, continuous: bool = False) -> FitResult:
     """Fit the concave–line–convex chain to ordered points q (n, 2) in S2 (mm).
 
     Parameters
@@ -194,9 +196,16 @@ def fit_flank(q: np.ndarray, mode: str = "clearance", x0: np.ndarray | None = No
     x0 : optional starting parameters (xT, yT, α, L, ρc, ρv)
     keep_out : optional (m, 2) points that take no part in the objective but must also keep
         deviation ≥ 0 in "clearance" mode (e.g. the trace of the FS tip corner, which bounds the
-        swept region beyond a zone's end; see conjugate.cs_profile.corner_trace)
+        swept region beyond a zone's end; see conjugate.cs_profile.corner_trace); a list of
+        arrays is a list of separately ordered paths (see ``continuous``)
+    continuous : in "clearance" mode, make the constraint hold on the curves through the points,
+        not only at them: each constrained point must clear the chain by the margin of
+        :func:`continuity_margins` (q and every keep-out path are taken as ordered samples of
+        smooth curves). False keeps the constraint at the samples only.
 
-    Raises ValueError when the optimiser does not converge (message carries its status).
+    Raises ValueError when the optimiser does not converge (message carries its status). An
+    SLSQP stall (status 8) is restarted from where it stopped (continuous mode); if it still stalls, the fit is
+    accepted only when feasible with a stagnated objective, and ``FitResult.optimizer`` says so.
     """
     if mode not in ("lsq", "clearance"):
         raise ValueError(f"fit mode must be 'lsq' or 'clearance', got {mode!r}")
@@ -242,10 +251,19 @@ def fit_flank(q: np.ndarray, mode: str = "clearance", x0: np.ndarray | None = No
     def jac(z):
         return 2 * res(z) @ _fd_jac(res, z)
 
-    qc = q if keep_out is None or len(keep_out) == 0 else np.concatenate([q, np.asarray(keep_out, float)])
+    paths = [] if keep_out is None else ([np.asarray(keep_out, float)] if not isinstance(keep_out, list)
+                                         else [np.asarray(k, float) for k in keep_out])
+    paths = [k for k in paths if len(k)]
+    qc = q if not paths else np.concatenate([q] + paths)
+    if continuous:
+        r_min = min(lsq.rho_c, lsq.rho_v) / 1.05      # the radii move by µm in the fit: 5 % is ample
+        margin = np.concatenate([continuity_margins(p, 1.0 / r_min) for p in [q] + paths]) / UM
+        margin += CLEARANCE_FLOOR_UM
+    else:
+        margin = np.zeros(len(qc))
 
     def cres(z):
-        return _deviation(v0 + z * _SCALE, qc) / UM
+        return _deviation(v0 + z * _SCALE, qc) / UM - margin
 
     # start feasible for the keep-out points too
     shift2 = max(0.0, -cres(z_start).min())
@@ -255,20 +273,79 @@ def fit_flank(q: np.ndarray, mode: str = "clearance", x0: np.ndarray | None = No
         z_start[4] += shift2 + 1e-3
         z_start[5] -= shift2 + 1e-3
     cons = {"type": "ineq", "fun": cres, "jac": lambda z: _fd_jac(cres, z)}
-    out = optimize.minimize(obj, z_start, jac=jac, method="SLSQP", constraints=[cons],
-                            bounds=list(zip(lb, [None] * 6)),
-                            options={"maxiter": 500, "ftol": 1e-12},
-                            callback=lambda z: hist.append(obj(z)))
-    d = res(out.x)
-    dc = cres(out.x)
-    # SLSQP status 8 ("positive directional derivative in line search") means it cannot
-    # improve further at double precision; accept it only when the objective has stagnated.
+    z, restarts, nit = z_start, 0, 0
+    while True:
+        out = optimize.minimize(obj, z, jac=jac, method="SLSQP", constraints=[cons],
+                                bounds=list(zip(lb, [None] * 6)),
+                                options={"maxiter": 500, "ftol": 1e-12},
+                                callback=lambda z: hist.append(obj(z)))
+        nit += int(out.nit)
+        z = out.x
+        # SLSQP status 8 ("positive directional derivative in line search"): restart from there
+        # (continuous mode; the sampled mode keeps its single run, and records a stall)
+        if out.status != 8 or restarts >= MAX_RESTARTS or not continuous:
+            break
+        restarts += 1
+    d = res(z)
+    dc = cres(z)
     stalled = out.status == 8 and len(hist) >= 3 and np.ptp(hist[-3:]) <= 1e-5 * max(hist[-1], 1e-30)
     if not (out.success or stalled) or dc.min() < -1e-6:
         raise ValueError(f"clearance arc fit did not converge: {out.message}; min deviation "
                          f"{d.min():.3g} µm; objective history {hist[-10:]}")
-    fit = FlankFit.from_vector(v0 + out.x * _SCALE)
-    return FitResult(fit, mode, d, fit.piece_of(q), lsq, d_lsq, int(out.nit))
+    fit = FlankFit.from_vector(v0 + z * _SCALE)
+    if continuous and min(fit.rho_c, fit.rho_v) < r_min:
+        raise ValueError(f"clearance arc fit: a fitted radius ({min(fit.rho_c, fit.rho_v):.6g} mm) fell below the "
+                         f"{r_min:.6g} mm its continuity margins assume")
+    info = {"status": int(out.status), "message": str(out.message), "restarts": restarts,
+            "accepted_stalled": bool(not out.success and stalled), "continuous": bool(continuous),
+            "margin_max_um": float(margin.max()) if len(margin) else 0.0,
+            "constraint_min_um": float(dc.min())}
+    if info["accepted_stalled"]:
+        warnings.warn(f"clearance arc fit: SLSQP stalled (status 8) after {restarts} restarts; accepted: "
+                      f"feasible (constraint min {dc.min():.3g} µm) and objective stagnated", RuntimeWarning,
+                      stacklevel=2)
+    return FitResult(fit, mode, d, fit.piece_of(q), lsq, d_lsq, nit, info)
+
+
+CLEARANCE_FLOOR_UM = 1e-5   # continuous mode: clearance kept above round-off of the chain's evaluation (µm)
+MAX_RESTARTS = 3            # SLSQP restarts after a stall
+
+
+def continuity_margins(p: np.ndarray, k_chain: float, gap_factor: float = 10.0) -> np.ndarray:
+    """Clearance (mm) each sample of an ordered curve needs so that the curve clears the chain
+    everywhere between the samples, not only at them.
+
+    Between two samples a chord h apart, the signed distance d(s) of a smooth curve from the
+    G1 chain has |d''| ≤ κ_curve + κ_chain (the distance function's Hessian is bounded by the
+    chain's curvature, < k_chain, and the curve's own curvature enters through γ''), so the
+    curve dips at most K·h²/8 below the linear interpolation of its end values, with
+    K = 2·max(three-point curvature of the neighbouring samples) + k_chain (the factor 2 covers
+    the curvature estimate) and h enlarged by 1 % for arc length over chord. A sample needs the
+    larger margin of its two intervals. Consecutive samples further apart than ``gap_factor``
+    times the median spacing are not one curve (a zone's end) and get no interval.
+    """
+    p = np.asarray(p, float)
+    n = len(p)
+    if n < 2:
+        return np.zeros(n)
+    h = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    link = h <= gap_factor * np.median(h)
+    kap = np.zeros(n)
+    if n >= 3:
+        a, b, c = p[:-2], p[1:-1], p[2:]
+        ab, bc, ca = (np.linalg.norm(b - a, axis=1), np.linalg.norm(c - b, axis=1), np.linalg.norm(a - c, axis=1))
+        cr = np.abs((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0])
+        den = ab * bc * ca
+        k3 = np.divide(2 * cr, den, out=np.zeros_like(cr), where=den > 0)
+        ok = link[:-1] & link[1:]
+        kap[1:-1] = np.where(ok, k3, 0.0)
+        kap[0], kap[-1] = kap[1], kap[-2]
+    k_int = 2 * np.maximum(kap[:-1], kap[1:]) + k_chain
+    m_int = np.where(link, k_int * (1.01 * h) ** 2 / 8, 0.0)
+    out = np.zeros(n)
+    out[:-1] = m_int
+    out[1:] = np.maximum(out[1:], m_int)
+    return out
 
 
 def _fd_jac(f, z, h: float = 1e-4) -> np.ndarray:

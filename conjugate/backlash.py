@@ -30,7 +30,8 @@ from .toothspace import reversed_piece
 
 # ---------------------------------------------------------------------------- FS tooth chain
 def fs_tooth_pieces(flank: DCAFlank) -> tuple[Piece, ...]:
-    """The FS tooth boundary in S1: left flank root → tip, tip line, right flank tip → root.
+    """The FS tooth boundary in S1: left flank root → tip, tip line (the tip-circle arc between
+    the rounds for a rounded tooth), right flank tip → root.
 
     Walking it in this order the tooth material is on the right (free side left).
     """
@@ -38,6 +39,8 @@ def fs_tooth_pieces(flank: DCAFlank) -> tuple[Piece, ...]:
 
     right = flank.pieces()
     left = tuple(reversed_piece(p.mirrored()) for p in reversed(right))
+    if flank.rounded:      # the tip rounds, joined by the tip-circle arc between them
+        return left + (flank.tip_piece(),) + tuple(right)
     tl, tr = left[-1].p1, right[0].p0
     return left + (Line(tuple(map(float, tl)), tuple(map(float, tr))),) + tuple(right)
 

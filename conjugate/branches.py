@@ -456,7 +456,7 @@ def _cells(mesh: Meshing):
     pieces = [int(mesh.kin.piece_at(np.array(0.5 * (a + b)))) for a, b in zip(xb[:-1], xb[1:])]
     cells = []
     for p, (xa, xe) in enumerate(zip(xb[:-1], xb[1:])):
-        for s in range(3):
+        for s in range(len(fl.breaks) - 1):
             cells.append((s, p, pieces[p], (float(fl.breaks[s]), float(fl.breaks[s + 1]), xa, xe)))
     return cells, xb, pieces
 

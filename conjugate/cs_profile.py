@@ -33,8 +33,12 @@ PAPER_RADII = {"approximate": {"concave": 0.6170, "convex": 0.5505},
                "precise": {"concave": 0.6278, "convex": 0.5037}}
 
 
-def load_conjugate_points(path: str | Path) -> np.ndarray:
-    """(n, 2) points (x2, y2) of cs_conjugate.csv, ordered bottom → tip (y2 descending)."""
+EDGE_SEGMENTS = ("tip_round", "root_fillet")   # FS edge breaks: their envelopes bound the CS, not fit it
+
+
+def load_conjugate_points(path: str | Path, with_segments: bool = False):
+    """(n, 2) points (x2, y2) of cs_conjugate.csv, ordered bottom → tip (y2 descending); with
+    ``with_segments`` also each point's FS segment name and φ1 (deg) (arrays of n)."""
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path} missing: run `make conjugate` first")
@@ -43,13 +47,33 @@ def load_conjugate_points(path: str | Path) -> np.ndarray:
     if not rows or not {"x2", "y2"} <= set(rows[0]):
         raise ValueError(f"{path}: expected columns x2, y2")
     q = np.array([[float(r["x2"]), float(r["y2"])] for r in rows])
-    return q[np.argsort(-q[:, 1], kind="stable")]
+    order = np.argsort(-q[:, 1], kind="stable")
+    if not with_segments:
+        return q[order]
+    seg = np.array([r.get("segment", "") for r in rows], dtype=object)
+    phi1 = np.array([float(r.get("phi1_deg", "nan")) for r in rows])
+    return q[order], seg[order], phi1[order]
+
+
+def split_edge_points(q: np.ndarray, seg: np.ndarray, phi1_deg: np.ndarray) -> tuple[np.ndarray, list]:
+    """Split conjugate points into the flank's (fitted; the input order kept) and the edge breaks'
+    (tip round, root fillet): their envelopes bound the swept region beyond the flank's zones, as
+    the sharp corner's path does, so the CS must keep clear of them but is not fitted to them.
+    Returns (flank points, edge paths: one array per segment, ordered by φ1)."""
+    edge = np.isin(seg, EDGE_SEGMENTS)
+    paths = []
+    for name in EDGE_SEGMENTS:
+        m = seg == name
+        if np.any(m):
+            paths.append(q[m][np.argsort(phi1_deg[m], kind="stable")])
+    return q[~edge], paths
 
 
 def corner_trace(case, method: str, n: int = 9001) -> np.ndarray:
-    """S2 path (n, 2) of the right flank's FS tip corner for x ∈ [0°, 90°], by the method's own
-    kinematics: beyond a zone's tip end the swept region is bounded by this path, not by the
-    flank envelope, so a fitted CS must not cut it either (mm)."""
+    """S2 path (n, 2) of the right flank's tip end (u = 0: the sharp tip corner, or the tip round's
+    tangent point on the tip circle) for x ∈ [0°, 90°], by the method's own kinematics: beyond a
+    zone's tip end the swept region is bounded by this path (sharp tooth) or by the round's
+    envelope, so a fitted CS must not cut it either (mm)."""
     from .dca import DCAFlank
     from .kinematics import Kinematics, rotate
 
@@ -58,11 +82,7 @@ def corner_trace(case, method: str, n: int = 9001) -> np.ndarray:
     return rotate(mo.beta, fl.point(np.zeros(n))) + mo.p
 
 
-def keep_out_points(case, method: str, q: np.ndarray, band_mm: float = 0.02) -> np.ndarray:
-    """Tip-corner trace points near the flank: within ``band_mm`` of the conjugate points' y2 range
-    and no further than ``band_mm`` in x2 from the nearest conjugate point's x2 (the rest is far
-    from the fitted arcs and cannot be cut)."""
-    tr = corner_trace(case, method)
+def _near_flank(tr: np.ndarray, q: np.ndarray, band_mm: float) -> np.ndarray:
     y_lo, y_hi = q[:, 1].min() - 0.1, q[:, 1].max()
     tr = tr[(tr[:, 1] >= y_lo) & (tr[:, 1] <= y_hi)]
     if len(tr) == 0:
@@ -71,13 +91,30 @@ def keep_out_points(case, method: str, q: np.ndarray, band_mm: float = 0.02) -> 
     return tr[np.abs(tr[:, 0] - xi) < band_mm]
 
 
-def build_profile(case, method: str, q: np.ndarray) -> tuple[FitResult, CSToothSpace]:
+def keep_out_points(case, method: str, q: np.ndarray, band_mm: float = 0.02) -> np.ndarray:
+    """Tip-corner trace points near the flank: within ``band_mm`` of the conjugate points' y2 range
+    and no further than ``band_mm`` in x2 from the nearest conjugate point's x2 (the rest is far
+    from the fitted arcs and cannot be cut)."""
+    return _near_flank(corner_trace(case, method), q, band_mm)
+
+
+def build_profile(case, method: str, q: np.ndarray, edge: list | None = None) -> tuple[FitResult, CSToothSpace]:
     """Fit the flank to points q and build the tooth space (pure; no I/O).
 
-    In "clearance" mode the fit also keeps clear of the method's FS tip-corner trace.
+    In "clearance" mode the fit also keeps clear of the method's FS tip-corner trace and of the
+    edge paths ``edge`` (the tip round's and root fillet's envelope points, :func:`split_edge_points`,
+    near the flank as the trace); for a rounded FS tooth the constraint holds continuously along
+    every path (``arcfit.fit_flank(continuous=True)``).
     """
-    ko = keep_out_points(case, method, q) if case.cs_profile.fit == "clearance" else None
-    fr = fit_flank(q, case.cs_profile.fit, keep_out=ko)
+    from .dca import DCAFlank
+
+    ko = None
+    if case.cs_profile.fit == "clearance":
+        ko = keep_out_points(case, method, q)
+        if edge:
+            ko = [ko] + [e for e in (_near_flank(p, q, 0.02) for p in edge) if len(e)]
+    rounded = DCAFlank.from_case(case).rounded
+    fr = fit_flank(q, case.cs_profile.fit, keep_out=ko, continuous=rounded)
     return fr, CSToothSpace.from_case(case, fr.fit, method)
 
 
@@ -118,6 +155,7 @@ def profile_record(case, method: str, q: np.ndarray, fr: FitResult, ts: CSToothS
             "deviation_max_um": fr.max_um, "deviation_rms_um": fr.rms_um,
             "deviation_min_um": float(fr.deviation_um.min()),
             "iterations": fr.iterations,
+            **({"optimizer": fr.optimizer} if fr.optimizer is not None else {}),
         },
         "lsq_fit": {"rho_concave_mm": fr.lsq.rho_c, "rho_convex_mm": fr.lsq.rho_v,
                     "deviation_max_um": float(np.abs(fr.lsq_deviation_um).max()),
@@ -185,8 +223,8 @@ def main(argv: list[str] | None = None) -> int:
     for method in case.conjugate.methods:
         t0 = time.perf_counter()
         d = root / method
-        q = load_conjugate_points(d / "cs_conjugate.csv")
-        fr, ts = build_profile(case, method, q)
+        q, edge = split_edge_points(*load_conjugate_points(d / "cs_conjugate.csv", with_segments=True))
+        fr, ts = build_profile(case, method, q, edge)
         dt = time.perf_counter() - t0
         write_json(d / "cs_profile.json", profile_record(case, method, q, fr, ts, dt))
         s = ts.sample(0.0005)

@@ -170,6 +170,12 @@ class ToothBlank:
         right one: root arc, fillet, concave arc, line, convex arc, tip line, and mirrored (the
         tooth material on the right of the running direction, as ``backlash.fs_tooth_pieces``)."""
         fl = self.flank
+        mid = self.O + self.R_root * np.array([math.sin(self.half_pitch), math.cos(self.half_pitch)])
+        if fl.rounded and fl.root_fillet > 0:   # the manufactured flank carries its round and fillet
+            right = fl.pieces()
+            right = right + (short_arc(self.O, self.R_root, np.array(right[-1].p1), mid),)
+            left = tuple(reversed_piece(p.mirrored()) for p in reversed(right))
+            return left + (fl.tip_piece(),) + right
         c, Tf, Tr = self.fillet(rf)
         conv, line, _ = fl.pieces()
         psi_t = _ang(Tf - fl.Cf) % (2 * math.pi)

@@ -8,7 +8,6 @@ import numpy as np
 
 from casefile.output import provenance, save_figure, write_csv, write_json
 
-from .dca import SEGMENT_NAMES
 from .solver import ConjugateResult
 
 
@@ -24,7 +23,7 @@ def conjugate_summary(res: ConjugateResult, seconds: float | None = None) -> dic
         else "phi (undeformed angle); phi1_deg reports the polar angle psi = phi + v/r_m",
         "cam": {**cv.describe(), "bending": cv.bending(res.case.gear.t, res.case.fea.E_fs)},
         "flank": {"length": res.flank.length, "breaks_u": res.flank.breaks.tolist(),
-                  "segments": list(SEGMENT_NAMES), "y_root": res.flank.y_root, "y_tip": res.flank.y_tip},
+                  "segments": list(res.flank.segment_names), "y_root": res.flank.y_root, "y_tip": res.flank.y_tip},
         "zones": [
             {"flank": z.flank, "phi1_deg": list(z.phi1_deg), "x_deg": list(z.x_deg),
              "phi_deg": list(z.phi_deg), "phi2_deg": list(z.phi2_deg), "u_mm": list(z.u_mm),
@@ -42,6 +41,11 @@ def conjugate_summary(res: ConjugateResult, seconds: float | None = None) -> dic
                      "zone_tol_deg": res.case.conjugate.zone_tol_deg,
                      "cover_tol_mm": res.case.conjugate.cover_tol_mm},
     }
+    if res.flank.rounded:   # the manufactured tooth: its edge breaks and their envelopes' zones
+        d["flank"].update(tip_round_mm=res.flank.tip_round, root_fillet_mm=res.flank.root_fillet)
+        d["edge_zones"] = [
+            {"flank": z.flank, "phi1_deg": list(z.phi1_deg), "x_deg": list(z.x_deg), "u_mm": list(z.u_mm),
+             "segments": list(z.segments), "ends": list(z.ends)} for z in res.edge_zones]
     if cv.shape == "ellipse":
         d["ellipse"] = {"a": cv.a, "b": cv.b, "r_m": cv.r_m, "eps2": cv.eps2,
                         "perimeter_rel_error": cv.perimeter() / (2 * math.pi * cv.r_m) - 1.0}
@@ -59,13 +63,13 @@ def write_conjugate(res: ConjugateResult, outdir: Path, seconds: float | None = 
     fl = res.flank
     u = np.unique(np.concatenate([np.linspace(0, fl.length, res.case.conjugate.n_flank), fl.breaks]))
     r1, n1 = fl.point(u), fl.normal(u)
-    seg = [SEGMENT_NAMES[int(s)] for s in fl.segment(u)]
+    seg = [fl.segment_names[int(s)] for s in fl.segment(u)]
     write_csv(outdir / "fs_flank.csv", ["u", "x1", "y1", "nx", "ny", "segment"],
               [u, r1[:, 0], r1[:, 1], n1[:, 0], n1[:, 1], seg], fmt="%.15g")
     p = res.points()
     write_csv(outdir / "cs_conjugate.csv", ["u", "phi1_deg", "x2", "y2", "segment"],
               [p["u"], np.degrees(p["phi1"]), p["x2"], p["y2"],
-               [SEGMENT_NAMES[int(s)] for s in p["segment"]]], fmt="%.15g")
+               [res.flank.segment_names[int(s)] for s in p["segment"]]], fmt="%.15g")
     save_figure(plots.meshing_figure(res), outdir / "meshing.png")
     save_figure(plots.branches_figure(res), outdir / "branches.png")
     return write_json(outdir / "conjugate.json", conjugate_summary(res, seconds))

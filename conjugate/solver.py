@@ -53,6 +53,7 @@ class ConjugateResult:
     branches: tuple[ClassifiedBranch, ...]
     zones: tuple[ZoneReport, ...]
     trace: TraceReport | None = None
+    edge_zones: tuple[ZoneReport, ...] = ()   # of the tip round / root fillet (rounded tooth only)
 
     @property
     def ellipse(self) -> NeutralCurve:
@@ -93,9 +94,10 @@ def _mirror(z: Zone) -> Zone:
     return Zone("left", (-z.x[1], -z.x[0]), z.u, z.segments, (z.ends[1], z.ends[0]))
 
 
-def solve_flank(case: Case, method: str, side: int = +1,
-                report: TraceReport | None = None) -> tuple[list[ClassifiedBranch], list[Zone]]:
-    """Trace and classify the branches of one flank (side +1 right, −1 left)."""
+def solve_flank(case: Case, method: str, side: int = +1, report: TraceReport | None = None,
+                with_edges: bool = False):
+    """Trace and classify the branches of one flank (side +1 right, −1 left): (branches, zones),
+    and with ``with_edges`` the edge breaks' zones too (tip round, root fillet: ``zones_of``)."""
     cj = case.conjugate
     flank = DCAFlank.from_case(case)
     kin = Kinematics.from_case(case, method)
@@ -105,16 +107,21 @@ def solve_flank(case: Case, method: str, side: int = +1,
     branches = [classify(mesh, cover, b, cj.cover_tol_mm, xtol)
                 for b in trace(mesh, cj.n_flank, cj.n_wg, report)]
     zones = zones_of(branches, "right" if side > 0 else "left")
+    if with_edges:
+        return branches, zones, zones_of(branches, "right" if side > 0 else "left", edge=True)
     return branches, zones
 
 
 def solve(case: Case, method: str) -> ConjugateResult:
     """Conjugate zones and CS points of ``case`` by ``method`` ("precise" or "approximate")."""
     report = TraceReport()
-    branches, zones = solve_flank(case, method, +1, report)
+    branches, zones, edges = solve_flank(case, method, +1, report, with_edges=True)
     kin = Kinematics.from_case(case, method)
-    allz = list(zones) + [_mirror(z) for z in zones]
-    allz.sort(key=lambda z: (z.flank != "right", z.x[0]))
+
+    def both(zs):
+        allz = list(zs) + [_mirror(z) for z in zs]
+        allz.sort(key=lambda z: (z.flank != "right", z.x[0]))
+        return tuple(_report(kin, z) for z in allz)
     return ConjugateResult(method=method, case=case, curve=kin.curve, kinematics=kin,
                            flank=DCAFlank.from_case(case), branches=tuple(branches),
-                           zones=tuple(_report(kin, z) for z in allz), trace=report)
+                           zones=both(zones), trace=report, edge_zones=both(edges))

@@ -42,7 +42,7 @@ import numpy as np
 from scipy import optimize
 
 from .branches import X_LIMIT, Branch, solve_u, solve_x
-from .dca import SEGMENT_NAMES
+from .dca import ALL_SEGMENT_NAMES, SEGMENT_NAMES
 from .envelope import Cover, Meshing, to_s2
 from .kinematics import rotate_t
 
@@ -73,6 +73,8 @@ class ClassifiedBranch:
     events: list[Event] = field(default_factory=list)
     connector: np.ndarray | None = None   # per step: runs along a cam join
     piece: np.ndarray | None = None       # per step: cam piece
+    segment_names: tuple[str, ...] = SEGMENT_NAMES   # the flank's names of the segment ids
+    breaks: np.ndarray | None = None                  # the flank's segment ends (u, mm)
 
 
 @dataclass(frozen=True)
@@ -233,7 +235,8 @@ def classify(mesh: Meshing, cover: Cover, br: Branch, tol: float, xtol: float) -
                         else "domain" if abs(abs(x[j]) - X_LIMIT) < 1e-12 else "end")
     events = [Event(str(k), float(uu), float(xx)) for k, uu, xx in zip(kinds, u, x) if k]
     events += reversals + recorded
-    return ClassifiedBranch(u, x, fl.segment(u), q, depth, valid, kinds, events, conn, pce)
+    return ClassifiedBranch(u, x, fl.segment(u), q, depth, valid, kinds, events, conn, pce, fl.segment_names,
+                            np.asarray(fl.breaks))
 
 
 def _locate_change(mesh, cover, u, x, i, valid, xcov, tol, xtol, connector=False, step_mesh=None):
@@ -298,22 +301,52 @@ def _locate_change(mesh, cover, u, x, i, valid, xcov, tol, xtol, connector=False
     _, xa = cover.depth(qq, exclude=np.array([xcr]), exclude_width=LOCAL_WINDOW)
     mo = mesh.kin(xa)
     local = rotate_t(mo.beta, qq - mo.p)[0]
-    kind = "tip_path" if abs(local[1] - mesh.flank.y_tip) < 1e-6 else "crossing"
+    kind = "tip_path" if bool(mesh.flank.on_tip(local)) else "crossing"
     return uc, xcr, kind
 
 
-def zones_of(branches: list[ClassifiedBranch], flank: str) -> list[Zone]:
-    """Union of the x-intervals covered by valid roots, with the kinds of their ends."""
+EDGE_SEGMENTS = ("tip_round", "root_fillet")
+
+
+def _edge_class(b: ClassifiedBranch) -> tuple[np.ndarray, np.ndarray] | None:
+    """Per point: whether it lies on an edge break (tip round, root fillet) and whether on the flank
+    proper; a point exactly on a junction between the two belongs to both. None: no edge segments."""
+    names = b.segment_names
+    is_edge = np.array([nm in EDGE_SEGMENTS for nm in names])
+    if not is_edge.any():
+        return None
+    br = np.asarray(b.breaks)
+    last = len(br) - 2
+    right = np.clip(np.searchsorted(br, b.u, side="right") - 1, 0, last)
+    left = np.clip(np.searchsorted(br, b.u, side="left") - 1, 0, last)
+    return is_edge[right] | is_edge[left], ~is_edge[right] | ~is_edge[left]
+
+
+def zones_of(branches: list[ClassifiedBranch], flank: str, edge: bool = False) -> list[Zone]:
+    """Union of the x-intervals covered by valid roots, with the kinds of their ends.
+
+    On a flank with edge breaks (tip round, root fillet) the zones of the flank proper (``edge``
+    False) and of the edge breaks (``edge`` True: their envelopes, which bound the swept region
+    beyond the flank's zones as the sharp corner's path does) are separate; where a run passes from
+    one to the other its end is named by the segment it passes onto (e.g. ``tip_round``).
+    """
     pieces = []  # (x_lo, x_hi, kind_lo, kind_hi, u_lo, u_hi, segments)
     for b in branches:
         n = len(b.u)
+        cls = _edge_class(b)
+        if cls is None:
+            if edge:
+                continue
+            member = b.valid
+        else:
+            member = b.valid & (cls[0] if edge else cls[1])
         j = 0
         while j < n:
-            if not b.valid[j]:
+            if not member[j]:
                 j += 1
                 continue
             k = j
-            while k + 1 < n and b.valid[k + 1]:
+            while k + 1 < n and member[k + 1]:
                 k += 1
             # split the run [j, k] at x extrema (fold, junction)
             cuts = [j] + [m for m in range(j + 1, k) if b.kind[m] in ("fold", "junction", "cam_join")] + [k]
@@ -322,9 +355,12 @@ def zones_of(branches: list[ClassifiedBranch], flank: str) -> list[Zone]:
                     continue
                 xs = b.x[s:e + 1]
                 lo, hi = (s, e) if b.x[s] <= b.x[e] else (e, s)
-                kinds = [b.kind[lo] or "validity", b.kind[hi] or "validity"]
-                segs = tuple(sorted({SEGMENT_NAMES[int(v)] for v in b.segment[s:e + 1]},
-                                    key=SEGMENT_NAMES.index))
+                kinds = [b.kind[lo] or _handover(b, lo, member) or "validity",
+                         b.kind[hi] or _handover(b, hi, member) or "validity"]
+                names = {b.segment_names[int(v)] for v in b.segment[s:e + 1]}
+                if cls is not None:     # a junction point's segment id may name the other class
+                    names = {nm for nm in names if (nm in EDGE_SEGMENTS) == edge} or names
+                segs = tuple(sorted(names, key=ALL_SEGMENT_NAMES.index))
                 pieces.append((float(xs.min()), float(xs.max()), kinds[0], kinds[1],
                                float(b.u[s:e + 1].min()), float(b.u[s:e + 1].max()), segs))
             j = k + 1
@@ -334,9 +370,18 @@ def zones_of(branches: list[ClassifiedBranch], flank: str) -> list[Zone]:
         if zones and p[0] <= zones[-1].x[1] + 1e-12:
             z = zones[-1]
             hi, khi = (p[1], p[3]) if p[1] > z.x[1] else (z.x[1], z.ends[1])
-            segs = tuple(sorted(set(z.segments) | set(p[6]), key=SEGMENT_NAMES.index))
+            segs = tuple(sorted(set(z.segments) | set(p[6]), key=ALL_SEGMENT_NAMES.index))
             zones[-1] = Zone(flank, (z.x[0], hi), (min(z.u[0], p[4]), max(z.u[1], p[5])), segs,
                              (z.ends[0], khi))
         else:
             zones.append(Zone(flank, (p[0], p[1]), (p[4], p[5]), p[6], (p[2], p[3])))
     return zones
+
+
+def _handover(b: ClassifiedBranch, i: int, member: np.ndarray) -> str:
+    """The segment a run of valid points passes onto at its end i ("" if it does not: the run ends
+    because the points stop being valid)."""
+    for j in (i - 1, i + 1):
+        if 0 <= j < len(b.u) and b.valid[j] and not member[j]:
+            return b.segment_names[int(b.segment[j])] if b.u[j] != b.u[i] else ""
+    return ""

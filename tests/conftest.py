@@ -22,8 +22,18 @@ def case160():
 
 
 @pytest.fixture(scope="session")
-def solutions(case160):
-    """Conjugate results of dca160 for both methods."""
+def case160_sharp(case160):
+    """dca160 with the spec's sharp tooth (``dca.tip_round = 0``): the tooth of spec/dca_profile.md
+    and of the paper's zone table; the conjugate tests that compare with them use it (modules
+    override ``case160`` with it)."""
+    import dataclasses
+
+    return dataclasses.replace(case160, dca=dataclasses.replace(case160.dca, tip_round=0.0))
+
+
+@pytest.fixture(scope="session")
+def solutions(case160_sharp):
+    """Conjugate results of dca160's sharp tooth (``case160_sharp``) for both methods."""
     from conjugate.solver import solve
 
-    return {m: solve(case160, m) for m in ("precise", "approximate")}
+    return {m: solve(case160_sharp, m) for m in ("precise", "approximate")}

@@ -34,8 +34,9 @@ def case_with(cam: dict, **sections):
 
 
 @pytest.fixture(scope="module")
-def c160():
-    return load_case(ROOT / "cases" / "dca160.toml")
+def c160(case160_sharp):
+    """The spec's sharp tooth (its results are compared with ``solutions``)."""
+    return case160_sharp
 
 
 @pytest.fixture(scope="module")

@@ -14,6 +14,12 @@ from conjugate.dca import DCAFlank
 from conjugate.envelope import Meshing, to_s2
 from conjugate.solver import solve, solve_flank
 
+@pytest.fixture(scope="module")
+def case160(case160_sharp):
+    """The spec's sharp tooth: these tests pair the case with ``solutions`` (conftest)."""
+    return case160_sharp
+
+
 
 def swept_region(res, step_deg=0.01, ds=0.002):
     """Union of tooth polygons over x ∈ [−90°, 90°] (in S2, clipped to the tooth-space window)."""

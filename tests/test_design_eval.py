@@ -26,6 +26,12 @@ from conjugate.manufacture import ToothBlank
 from conjugate.solver import solve_flank
 from conjugate.toothspace import tip_radius as tip_radius_ref
 
+@pytest.fixture(scope="module")
+def case160(case160_sharp):
+    """The spec's sharp tooth: these tests pair the case with ``solutions`` (conftest)."""
+    return case160_sharp
+
+
 
 @pytest.fixture(scope="module")
 def precise_design(case160, solutions):

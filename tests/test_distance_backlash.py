@@ -1,4 +1,5 @@
 """Exact chain distance (conjugate/distance.py) and the backlash cycle (conjugate/backlash.py)."""
+import dataclasses
 import math
 
 import numpy as np
@@ -16,7 +17,8 @@ from conjugate.kinematics import Ellipse, Kinematics, rotate
 from conjugate.solver import solve
 from conjugate.toothspace import CSToothSpace
 
-CASE = load_case("cases/dca160.toml")
+_C = load_case("cases/dca160.toml")
+CASE = dataclasses.replace(_C, dca=dataclasses.replace(_C.dca, tip_round=0.0))   # the spec's sharp tooth
 FL = DCAFlank.from_case(CASE)
 ELL = Ellipse.inextensible(CASE.r_m, CASE.a)
 FS = Chain.from_pieces(fs_tooth_pieces(FL), "left")
