@@ -114,12 +114,14 @@ def test_inside_depth_against_polygon(rounded_case):
     assert np.all((d > 0)[clear] == inside[clear])
     u = np.linspace(0.0, fl.length, 3001)
     assert np.abs(fl.inside_depth(fl.point(u))).max() < 1e-13
-    # on the flank and the round the depth is the normal distance to first order: points moved by
-    # 1 µm along the outward normal have depth −1 µm ± 1 % (the fillet, tangent to the root circle,
-    # is left out: there only the sign matters, checked above)
-    r, n, _, _ = fl.frame(u[u < fl.breaks[4] - 1e-3])
-    assert np.allclose(fl.inside_depth(r + 1e-3 * n), -1e-3, rtol=0.01, atol=0)
-    assert np.allclose(fl.inside_depth(r[5:-5] - 1e-3 * n[5:-5]), 1e-3, rtol=0.01, atol=0)
+    # on the flank and most of the round the depth is the normal distance to first order: points
+    # moved by 10 nm (the scale of the cover tolerance) along the outward normal have depth
+    # −10 nm ± 1 % (the second-order term is offset/radius × slope). Left out, where only the sign
+    # matters (checked above): the round's first 0.01 mm, nearly horizontal, whose offset points
+    # leave the flank's height range, and the fillet, tangent to the root circle.
+    r, n, _, _ = fl.frame(u[(u > 0.01) & (u < fl.breaks[4] - 1e-3)])
+    assert np.allclose(fl.inside_depth(r + 1e-5 * n), -1e-5, rtol=0.01, atol=0)
+    assert np.allclose(fl.inside_depth(r - 1e-5 * n), 1e-5, rtol=0.01, atol=0)
 
 
 def _swept_region(res, step_deg=0.01, ds=0.002):
