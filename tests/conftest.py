@@ -22,13 +22,16 @@ def case160():
 
 
 @pytest.fixture(scope="session")
-def case160_sharp(case160):
+def case160_sharp():
     """dca160 with the spec's sharp tooth (``dca.tip_round = 0``): the tooth of spec/dca_profile.md
     and of the paper's zone table; the conjugate tests that compare with them use it (modules
     override ``case160`` with it)."""
     import dataclasses
 
-    return dataclasses.replace(case160, dca=dataclasses.replace(case160.dca, tip_round=0.0))
+    from casefile import load_case
+
+    c = load_case(ROOT / "cases" / "dca160.toml")
+    return dataclasses.replace(c, dca=dataclasses.replace(c.dca, tip_round=0.0))
 
 
 @pytest.fixture(scope="session")
