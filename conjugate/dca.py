@@ -432,9 +432,7 @@ class RoundedDCAFlank(DCAFlank):
             if not self.delta < th_f < psi_root - math.pi:
                 raise CaseError("dca.root_fillet", self.root_fillet, "the root fillet's tangent point is not on "
                                 "the concave arc between F and the root circle", source)
-            if not math.pi / 2 - th_r < self.pitch_half_angle:
-                raise CaseError("dca.root_fillet", self.root_fillet, "the root fillets of adjacent teeth overlap",
-                                source)
+            # (whether the fillets of adjacent teeth overlap is the mesher's check: one flank does not need it)
 
     # ------------------------------------------------------------ evaluation
     def segment(self, u: np.ndarray) -> np.ndarray:

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
-from . import elasticity
+from . import elasticity, stress_maxima
 from .constraints import ConstraintBuilder, mean_motion_rows
 from .contact import ContactPair
 from .material import Material
@@ -235,6 +235,9 @@ class GearFEA:
             **contact_zones(model.mesh.facets[:, self.flanks.slave.facets], st_fl.p.max(axis=1) > 0,
                             Fq.sum(axis=1), ft, self.flanks.slave.X[:, 2], force),
         }
+        out.update(stress_maxima.fea_summary(case, model, self.materials, u, self.flanks.slave.X[:, 2],
+                                             self.flanks.slave.length, st_fl.p, Fq.sum(axis=1), ft,
+                                             self.flanks.master.X, np.flatnonzero(loaded)))
         out["tip_clearance_minor_axis"] = self.tip_clearance(u)
         th = float(pr.q[self.theta_col])
         out["theta_cs_rad"] = th

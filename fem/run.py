@@ -45,7 +45,24 @@ def headline(m: dict) -> dict:
         "max_penetration_um": c["max_penetration_um"],
         "flank_pressure_error": c.get("flank_pressure_error"),
         "tip_hertz_p0_max": c.get("tip_hertz_p0_max_MPa"),
+        **_body_headline(m.get("body_stresses")),
     }
+
+
+def _body_headline(bs: dict | None) -> dict:
+    """FS body stresses outside the contact patches (fem/stress_maxima.py), by the reported recovery."""
+    if not bs:
+        return {}
+    r = bs[bs["recovery"]["reported"]]
+    vals = [v for v in r["root_fillet_max_principal_per_loaded_tooth_MPa"].values() if v is not None]
+    return {"stress_recovery": bs["recovery"]["reported"],
+            "fs_body_von_mises_max": r["fs"]["von_mises"]["MPa"],
+            "fs_rim_von_mises_max": r["rim"]["von_mises"]["MPa"],
+            "fs_rim_max_principal_max": r["rim"]["max_principal"]["MPa"],
+            "root_fillet_body_von_mises_max": r["root_fillet"]["von_mises"]["MPa"],
+            "root_fillet_body_max_principal_max": r["root_fillet"]["max_principal"]["MPa"],
+            "root_fillet_loaded_max_principal_max": max(vals) if vals else None,
+            "safety_factor_yield": r["safety_factor_yield"]}
 
 
 def _step_summary(m: dict, recs: list[dict]) -> dict:
@@ -94,8 +111,10 @@ def run_design(case, method: str, out_root: str | Path, pictures: bool = True) -
     }
     if pictures:
         title = f"{case.name}/{method}"
-        plots.von_mises_major_axis(fea / "von_mises_assembly.png", g.model, f_a, title + " assembly")
-        plots.von_mises_major_axis(fea / "von_mises_load.png", g.model, f_l, title + " load")
+        # the assembly view shows the same pair as the load view (its own body scale and contacts)
+        plots.von_mises_pair(fea / "von_mises_assembly.png", g.model, f_a, {**m_a, "contact": m_l["contact"]},
+                             title + " assembly", case.gear.zf)
+        plots.von_mises_pair(fea / "von_mises_load.png", g.model, f_l, m_l, title + " load", case.gear.zf)
         plots.load_share(fea / "load_share.png", m_l["contact"], title, case.gear.zf)
         plots.root_stress(fea / "root_stress.png", m_l["root_fillet"], title, case.gear.zf)
         k = int(np.argmax(m_l["contact"]["pair_force_N"]))

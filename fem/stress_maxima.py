@@ -287,3 +287,87 @@ def contact_pairs(facet_xy: np.ndarray, facet_len: np.ndarray, p_max: np.ndarray
                                "centroid_mm": cen.tolist(), "radius_mm": R,
                                "hertz_p0_MPa": p0, "hertz_half_width_um": 1e3 * b}
     return {"pairs": pairs}
+
+
+# ---------------------------------------------------------------------------- the FEA summary
+def _fs_radius(flank, zf: int, r_m: float, tooth: int, xy: np.ndarray):
+    """(R_fs mm, point on the flank and its inward normal in the global frame) of the FS flank at the
+    reference point ``xy`` of tooth ``tooth``: the flank segment's radius (convex +, concave −,
+    line inf), found by the nearest of 4001 flank samples (either flank)."""
+    th = 2 * math.pi * tooth / zf
+    c, s = math.cos(th), math.sin(th)
+    # global → S1 of the tooth: rotate by +θ (the tooth axis back onto +Y), shift by r_m
+    q = np.array([c * xy[0] - s * xy[1], s * xy[0] + c * xy[1]]) - np.array([0.0, r_m])
+    side = 1.0 if q[0] >= 0 else -1.0
+    u = np.linspace(0.0, flank.length, 4001)
+    r1, n1, _, k = flank.frame(u)
+    i = int(np.argmin(np.hypot(r1[:, 0] - side * q[0], r1[:, 1] - q[1])))
+    R = 1.0 / k[i] if k[i] != 0 else math.inf
+    n_in = -np.array([side * n1[i, 0], n1[i, 1]])
+    n_in = np.array([c * n_in[0] + s * n_in[1], -s * n_in[0] + c * n_in[1]])   # back to global
+    return R, n_in
+
+
+def _cs_radius(master_X: np.ndarray, xy: np.ndarray, n_in: np.ndarray) -> float:
+    """Signed radius (mm) of the CS surface nearest ``xy``: the circle through the nearest master
+    facet's three P2 nodes (gmsh puts the midside node on the curve); negative when its centre
+    lies on the FS side (a concave CS flank around a convex FS one); inf when straight."""
+    mid = master_X[:, 2]
+    j = int(np.argmin(np.hypot(mid[0] - xy[0], mid[1] - xy[1])))
+    a, b, m = master_X[:, 0, j], master_X[:, 1, j], master_X[:, 2, j]
+    d = 2 * ((a[0] - m[0]) * (b[1] - m[1]) - (a[1] - m[1]) * (b[0] - m[0]))
+    if abs(d) < 1e-18:
+        return math.inf
+    aa, bb = a - m, b - m
+    ux = ((aa @ aa) * bb[1] - (bb @ bb) * aa[1]) / d
+    uy = ((bb @ bb) * aa[0] - (aa @ aa) * bb[0]) / d
+    centre = m + np.array([ux, uy])
+    R = float(math.hypot(ux, uy))
+    if R > 1e3:
+        return math.inf
+    return -R if (centre - xy) @ n_in > 0 else R
+
+
+def fea_summary(case, model, materials: dict, u: np.ndarray, facet_xy: np.ndarray, facet_len: np.ndarray,
+                p: np.ndarray, facet_force: np.ndarray, tooth: np.ndarray, master_X: np.ndarray,
+                loaded_teeth) -> dict:
+    """``body_stresses`` and ``contact_pairs`` for fea/summary.json (see the module docstring).
+
+    Parameters
+    ----------
+    case : the case (fea.yield_fs, fea.face_width, fea.E_fs / E_cs / cs_model, dca, gear)
+    model, materials, u : the FE model, its materials and the displacement
+    facet_xy : (2, nf) FS contact (slave) facet midpoints, reference frame (mm)
+    facet_len : (nf,) their lengths (mm); p : (nf, nq) contact pressure at their points (MPa)
+    facet_force : (nf,) normal force on each facet (N); tooth : (nf,) FS tooth of each facet
+    master_X : (2, 3, nm) CS (master) facet nodes (v0, v1, mid), reference frame (mm)
+    loaded_teeth : the teeth whose root σ1 is reported
+    """
+    from conjugate.dca import DCAFlank
+
+    from .elasticity import stress_at_quadrature
+    from .hertz import e_star_plane_stress
+
+    f, zf = case.fea, case.gear.zf
+    e_star = e_star_plane_stress(f.E_fs, f.E_cs if f.cs_model == "elastic" else math.inf)
+    flank = DCAFlank.from_case(case)
+
+    def radius(tk, xy):
+        r_fs, n_in = _fs_radius(flank, zf, case.r_m, tk, xy)
+        r_cs = _cs_radius(master_X, xy, n_in)
+        inv = (1.0 / r_fs if math.isfinite(r_fs) else 0.0) + (1.0 / r_cs if math.isfinite(r_cs) else 0.0)
+        return 1.0 / inv if inv > 0 else math.inf
+
+    pmax = p.max(axis=1)
+    cp = contact_pairs(facet_xy, facet_len, pmax, facet_force, tooth, f.face_width, e_star, radius)
+    # each pressurised facet's half-width: its pair's Hertz b or half the pressurised extent, the larger
+    on = pmax > 0
+    hw = np.array([max(np.nan_to_num(cp["pairs"][str(int(t))]["hertz_half_width_um"]),
+                       cp["pairs"][str(int(t))]["half_width_um"]) * 1e-3 for t in tooth[on]])
+    cen, size = element_geometry(model)
+    keep = outside_contact_patches(cen, facet_xy[:, on], hw, size)
+    sq = stress_at_quadrature(model, materials, u)
+    fl = DCAFlank.from_case(case)
+    regions = fs_regions(model, case.r_m + fl.y_root, fillet_band=2 * case.dca.root_fillet)
+    bs = body_stresses(model, sq, regions, keep, zf, loaded_teeth, f.yield_fs)
+    return {"body_stresses": bs, "contact_pairs": cp}

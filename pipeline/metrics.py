@@ -114,6 +114,11 @@ def fea_metrics(d: dict) -> dict[str, Any]:
         m = st.get("metrics", st)
         out[f"{step}_fs_vm_max_mpa"] = _get(m, "fs_von_mises_max", "value")
         out[f"{step}_cs_vm_max_mpa"] = _get(m, "cs_von_mises_max", "value")
+        if "fs_body_von_mises_max" in m:   # body stresses outside the contact patches (docs/stresses.md)
+            out[f"{step}_fs_body_vm_max_mpa"] = m["fs_body_von_mises_max"]
+            out[f"{step}_fs_rim_vm_max_mpa"] = m["fs_rim_von_mises_max"]
+            out[f"{step}_root_body_s1_max_mpa"] = m["root_fillet_body_max_principal_max"]
+            out[f"{step}_safety_factor_yield"] = m["safety_factor_yield"]
         if step == "load":
             out["root_stress_max_mpa"] = _get(m, "root_stress", "max")
             out.update(_most_loaded(m.get("detail", {})))

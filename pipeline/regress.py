@@ -43,7 +43,7 @@ STAGES = ("conjugate", "profile", "backlash", "mesh", "fea")
 RESIDUALS = {"torque_balance_rel": 1e-3, "max_penetration_um": 0.05}
 EXACT = {"n_zones", "loaded_pairs", "most_loaded_tooth", "backlash_n_interference", "backlash_n_contact"}
 GEOMETRY_PREFIX = ("zone", "cs_rho", "fit_dev", "ellipse")
-FEA_HINTS = ("mpa", "theta", "stiffness", "clearance", "torque", "share")
+FEA_HINTS = ("mpa", "theta", "stiffness", "clearance", "torque", "share", "safety_factor")
 
 
 def tolerance(key: str) -> tuple[str, float]:

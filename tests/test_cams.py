@@ -22,7 +22,15 @@ from conjugate.solver import solve
 
 ROOT = Path(__file__).resolve().parent.parent
 BASE = tomllib.loads((ROOT / "cases" / "dca160.toml").read_text())
+BASE["dca"]["tip_round"] = 0.0   # the spec's sharp tooth: these tests compare cams on the conjugate theory's tooth
 FOURIER = [1.0, -0.05]          # the cam_shapes study's Fourier cam
+
+
+def _sharp(case):
+    """The case with the spec's sharp tooth (dca.tip_round = 0)."""
+    import dataclasses
+
+    return dataclasses.replace(case, dca=dataclasses.replace(case.dca, tip_round=0.0))
 
 
 def case_with(cam: dict, **sections):
@@ -201,8 +209,8 @@ def test_ellipse_as_fourier_reproduces_the_ellipse(c160, solutions, method):
 @pytest.fixture(scope="module")
 def cam_solutions():
     """Conjugate solutions of the three new shapes (the shipped cases' cams and the study's Fourier cam)."""
-    cases = {"cosine": load_case(ROOT / "cases" / "dca160_cosine.toml"),
-             "four_arc": load_case(ROOT / "cases" / "dca160_fourarc.toml"),
+    cases = {"cosine": _sharp(load_case(ROOT / "cases" / "dca160_cosine.toml")),
+             "four_arc": _sharp(load_case(ROOT / "cases" / "dca160_fourarc.toml")),
              "fourier": case_with({"shape": "fourier", "fourier": FOURIER})}
     return {(s, m): solve(c, m) for s, c in cases.items() for m in ("precise", "approximate")}
 

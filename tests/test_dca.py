@@ -10,11 +10,12 @@ from conjugate.dca import DCAFlank
 
 
 @pytest.fixture(scope="module")
-def fl(case160):
-    return DCAFlank.from_case(case160)
+def fl(case160_sharp):
+    return DCAFlank.from_case(case160_sharp)
 
 
-def test_reference_geometry(fl, case160):
+def test_reference_geometry(fl, case160_sharp):
+    case160 = case160_sharp                  # the spec's sharp tooth
     assert case160.r_p == pytest.approx(25.4) and case160.r_m == pytest.approx(24.745)
     assert fl.y_root == pytest.approx(case160.gear.t / 2)
     p = fl.point(fl.breaks)

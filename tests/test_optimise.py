@@ -26,12 +26,6 @@ BASE = tomllib.loads((ROOT / "cases" / "dca160.toml").read_text())
 PERMISSIVE = {"min_root_fillet": 0.005, "min_root_land": 0.005, "min_tip_thickness": 0.0,
               "min_tip_clearance": 0.0, "tip_round": 0.03}
 
-@pytest.fixture(scope="module")
-def case160(case160_sharp):
-    """The spec's sharp tooth: these tests pair the case with ``solutions`` (conftest)."""
-    return case160_sharp
-
-
 
 def _fixed(raw: dict, free: dict) -> dict:
     """[optimise] ranges: the parameters in ``free`` get their ranges, the others are fixed at dca160's."""
