@@ -131,6 +131,8 @@ class CSProfile:
     fit: str = _f(str, "must be 'clearance' (least squares with no conjugate point cut, backlash >= 0 at "
                   "the points) or 'lsq' (plain least squares)", lambda v: v in ("clearance", "lsq"),
                   default="clearance")
+    offset: float = _f(float, "must be >= 0 (the fitted CS flank moved along its normal into the CS material, "
+                       "i.e. added backlash, mm; a tolerance study's key)", _nonneg, default=0.0)
 
 
 @dataclass(frozen=True)
@@ -395,6 +397,8 @@ def case_to_dict(case: Case) -> dict:
     for k in OPTIONAL_SECTIONS:   # an absent optional section leaves the case (and its hash) as before
         if d.get(k) is None:
             d.pop(k, None)
+    if d.get("cs_profile", {}).get("offset") == 0.0:   # so does a zero CS flank offset
+        d["cs_profile"].pop("offset")
 
     def fix(v):
         if isinstance(v, tuple):

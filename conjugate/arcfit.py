@@ -78,6 +78,12 @@ class FlankFit:
     def Cv(self) -> np.ndarray:
         return self.V - self.rho_v * self.n
 
+    def offset(self, delta: float) -> "FlankFit":
+        """The parallel chain moved by ``delta`` (mm) along −n, into the CS material: every point's
+        deviation grows by exactly delta (T moves, ρc grows, ρv shrinks, the centres stay)."""
+        T = self.T - delta * self.n
+        return FlankFit(float(T[0]), float(T[1]), self.alpha, self.L, self.rho_c + delta, self.rho_v - delta)
+
     def piece_of(self, q: np.ndarray) -> np.ndarray:
         """Which piece each point projects to: 2 concave, 1 line, 0 convex (FS-style ids)."""
         t = (np.asarray(q) - self.T) @ self.d

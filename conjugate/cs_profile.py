@@ -115,6 +115,11 @@ def build_profile(case, method: str, q: np.ndarray, edge: list | None = None) ->
             ko = [ko] + [e for e in (_near_flank(p, q, 0.02) for p in edge) if len(e)]
     rounded = DCAFlank.from_case(case).rounded
     fr = fit_flank(q, case.cs_profile.fit, keep_out=ko, continuous=rounded)
+    delta = case.cs_profile.offset
+    if delta > 0:   # tolerance study: the fitted flank moved into the CS material by delta (added backlash)
+        import dataclasses
+
+        fr = dataclasses.replace(fr, fit=fr.fit.offset(delta), deviation_um=fr.deviation_um + delta * 1e3)
     return fr, CSToothSpace.from_case(case, fr.fit, method)
 
 
@@ -156,6 +161,7 @@ def profile_record(case, method: str, q: np.ndarray, fr: FitResult, ts: CSToothS
             "deviation_min_um": float(fr.deviation_um.min()),
             "iterations": fr.iterations,
             **({"optimizer": fr.optimizer} if fr.optimizer is not None else {}),
+            **({"offset_mm": case.cs_profile.offset} if case.cs_profile.offset > 0 else {}),
         },
         "lsq_fit": {"rho_concave_mm": fr.lsq.rho_c, "rho_convex_mm": fr.lsq.rho_v,
                     "deviation_max_um": float(np.abs(fr.lsq_deviation_um).max()),

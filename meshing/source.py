@@ -5,9 +5,10 @@ from pathlib import Path
 
 from casefile import Case, case_to_dict
 
-# the case sections the CS profile depends on (the mesh keys, dca.root_fillet and dca.tip_round do not change it)
+# the case sections the CS profile depends on (the mesh keys do not change it; dca.tip_round and, with a tip
+# round, dca.root_fillet do: the conjugate stage works on the rounded tooth, docs/stresses.md)
 PROFILE_SECTIONS = ("gear", "dca", "conjugate", "cs_profile")
-IGNORED = {"dca": ("root_fillet", "tip_round")}
+IGNORED: dict = {}
 
 
 def load_tooth_space(path: str | Path, case: Case, method: str):

@@ -79,3 +79,35 @@ def test_deviation_against_shapely():
     d = TRUE.deviation(pts)
     ref = np.array([ls.distance(Point(*p)) for p in pts])
     assert np.allclose(np.abs(d), ref, atol=2e-8)
+
+
+def test_offset_chain_is_the_parallel_curve():
+    """FlankFit.offset(δ) (cs_profile.offset, added backlash): every point of the original chain
+    lies δ inside the tooth space of the moved one (deviation +δ), and the shapely distance between
+    the two chains' polylines is δ."""
+    d = 0.005
+    q = chain_points(TRUE)
+    moved = TRUE.offset(d)
+    assert np.allclose(moved.deviation(q), d, atol=1e-12, rtol=0)
+    qm = chain_points(moved, n=4000)
+    line = LineString(chain_points(TRUE, n=4000))
+    mid = qm[len(qm) // 10: -len(qm) // 10]                  # away from the sampled ends
+    dist = np.array([line.distance(Point(*x)) for x in mid[::40]])
+    assert np.allclose(dist, d, rtol=1e-3, atol=0)            # polyline chords of ≤ 0.2 µm: sag < 1e-7 mm
+
+
+def test_continuity_margins_bound_the_dip_between_samples():
+    """Points on a circle of curvature κ every h: a chain through two samples (here a line, k_chain
+    = 0) lies κh²/8 above the arc's midpoint; the margins are at least that."""
+    from conjugate.arcfit import continuity_margins
+
+    R, h = 0.03, 0.001
+    th = np.arange(0, 0.5, h / R)
+    p = R * np.stack([np.cos(th), np.sin(th)], -1)
+    m = continuity_margins(p, 0.0)
+    sag = R - R * np.cos(0.5 * h / R)                       # exact dip of the arc below a chord
+    assert np.all(m[1:-1] >= sag) and np.all(m[1:-1] <= 3 * sag)
+    # a gap (two separate curves) gets no interval across it
+    p2 = np.vstack([p, p[-1] + [0.05, 0.0] + p - p[0]])
+    m2 = continuity_margins(p2, 0.0)
+    assert m2.max() <= 3 * sag

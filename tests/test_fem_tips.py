@@ -29,7 +29,12 @@ def test_split_counts_forces_and_flags_unresolved_tips():
     assert np.allclose(out["pair_tip_min_facet_um"], [0.2, 5.0])
     assert out["tip_contacts"] == 2 and out["tip_contacts_unresolved"] == [1]
     assert out["tip_force_unresolved_N"] == 2.0
-    assert TIP_RESOLVED_FACETS == 10
+    # the threshold itself: a tip zone of exactly TIP_RESOLVED_FACETS facets is resolved, one fewer is not
+    for n, unresolved in ((TIP_RESOLVED_FACETS, []), (TIP_RESOLVED_FACETS - 1, [0])):
+        mm, ll = _facets(-0.002, n, 0.0002)
+        ff = np.full(n, 1.0)
+        o = tip_zones(mm, ll, ff > 0, ff, np.zeros(n, int), tips[:1], 0.012, np.array([ff.sum()]))
+        assert o["tip_contacts_unresolved"] == unresolved
     # a tip force below 1 % of the largest pair force is not a tip contact
     f2 = f.copy()
     f2[20:22] = 0.001
@@ -58,7 +63,7 @@ def test_contact_zones_split_by_connectivity_and_flag_the_thin_ones():
     mid = np.stack([0.001 * np.arange(n), np.full(n, 25.0)])
     pair = np.bincount(tooth, weights=force, minlength=8)
     out = contact_zones(vertices, touching, force, tooth, mid, pair)
-    assert RESOLVED_FACETS == TIP_RESOLVED_FACETS == 10
+    assert RESOLVED_FACETS == TIP_RESOLVED_FACETS   # one rule for tips and zones (fem/tips.py imports it)
     assert out["contact_zones"] == 3
     bad = out["contact_zones_unresolved"]
     assert [(z["tooth"], z["facets"]) for z in bad] == [(3, 2), (7, 2)]          # largest force first

@@ -8,6 +8,8 @@ stops after the mesh stage (a quick local run; CI never sets it).
 import json
 import os
 
+import pytest
+
 from pipeline.metrics import FEA_KEYS
 from pipeline.regress import GOLDEN, differences, run_coarse, tolerance
 
@@ -47,3 +49,6 @@ def test_coarse_dca160_matches_golden(tmp_path):
             (f,) = (tmp_path / "results").glob(f"*/{d}/fea/summary.json")
             for step in ("assembly", "load"):   # the flanks' pressure-error bound, fea.pressure_rtol
                 assert json.loads(f.read_text())["steps"][step]["metrics"]["flank_pressure_error"] <= 0.01
+    else:   # the stages before the FEA were compared: say that the FEA part was not
+        pytest.skip("FEA part of the regression skipped (FEM_SKIP_FEA_REGRESSION=1); the conjugate, profile, "
+                    "backlash and mesh metrics matched the golden file")
