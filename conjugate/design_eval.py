@@ -282,7 +282,7 @@ def clearance_fit(q: np.ndarray, keep_out: np.ndarray):
     return FitResult(fit, "clearance", res(z), fit.piece_of(q), lsq_r.fit, lsq_r.deviation_um, nit)
 
 
-def fast_fit(case, kin, flank, q: np.ndarray):
+def fast_fit(case, kin, flank, q: np.ndarray, edge: np.ndarray | None = None):
     """The CS flank fit of ``cs_profile.build_profile`` for the precise design (same keep-out
     points: the FS tip-corner trace near the conjugate points), by :func:`clearance_fit`."""
     if case.cs_profile.fit != "clearance":
@@ -295,6 +295,8 @@ def fast_fit(case, kin, flank, q: np.ndarray):
     tr = rotate(mo.beta, flank.point(np.zeros(n))) + mo.p
     y_lo, y_hi = q[:, 1].min() - 0.1, q[:, 1].max()
     tr = tr[(tr[:, 1] >= y_lo) & (tr[:, 1] <= y_hi)]
+    if edge is not None and len(edge):   # a rounded tooth: its edge envelopes are keep-out points too
+        tr = np.vstack([tr, edge[(edge[:, 1] >= y_lo) & (edge[:, 1] <= y_hi)]])
     if len(tr):
         xi = np.interp(tr[:, 1], q[::-1, 1], q[::-1, 0])
         tr = tr[np.abs(tr[:, 0] - xi) < 0.02]
@@ -374,13 +376,19 @@ def evaluate(case, st: EvalSettings = EvalSettings()) -> Evaluation:
         ev.zone_ends = [list(c) for _, _, c in zdeg]
         # both flanks on both major axes: 4 copies of the right flank's zones per cycle (no overlap)
         ev.coverage = 4 * sum(b[1] - b[0] for _, b, _ in zdeg) / 360.0
-        rows = [np.column_stack([b.q[b.valid, 0], b.q[b.valid, 1]]) for b in branches]
+        # the flank's points are fitted; a rounded tooth's edge breaks (tip round, root fillet) only bound
+        # the fit, as in cs_profile.split_edge_points
+        edge_ids = [i for i, nm in enumerate(flank.segment_names) if nm in ("tip_round", "root_fillet")]
+        rows = [np.column_stack([b.q[b.valid & ~np.isin(b.segment, edge_ids), 0],
+                                 b.q[b.valid & ~np.isin(b.segment, edge_ids), 1]]) for b in branches]
+        edge = [b.q[b.valid & np.isin(b.segment, edge_ids)] for b in branches]
+        edge = np.concatenate(edge) if edge else np.zeros((0, 2))
         q = np.concatenate(rows) if rows else np.zeros((0, 2))
         q = q[np.lexsort((q[:, 0], -q[:, 1]))]
         ev.seconds["conjugate"] = time.perf_counter() - t
 
         step, t = "fit", time.perf_counter()
-        fr = fast_fit(case, kin, flank, q)
+        fr = fast_fit(case, kin, flank, q, edge)
         ev.fit = {"rho_concave_mm": fr.fit.rho_c, "rho_convex_mm": fr.fit.rho_v, "line_mm": fr.fit.L,
                   "deviation_max_um": fr.max_um, "deviation_rms_um": fr.rms_um, "n_points": int(len(q)),
                   "vector": fr.fit.vector().tolist()}

@@ -48,6 +48,13 @@ ROWS = [
     ("peak_pressure_mpa", "load: peak contact pressure (MPa)"),
     ("tip_hertz_p0_mpa", "load: Hertz peak pressure on the FS tip round (MPa)"),
     ("tip_clearance_min_um", "tip clearance near the minor axis (µm)"),
+    ("load_fs_body_vm_max_mpa", "load: max FS body von Mises, contact patches excluded (MPa)"),
+    ("load_fs_rim_vm_max_mpa", "load: max FS rim von Mises (MPa)"),
+    ("load_root_body_s1_max_mpa", "load: max root-fillet σ1, body (MPa)"),
+    ("main_teeth_n", "load: main load-bearing teeth (pairs carrying 80 % of the force)"),
+    ("main_root_s1_mean_mpa", "load: mean root σ1 of the main teeth (MPa)"),
+    ("main_peak_pressure_cv", "load: CV of the main pairs' peak pressures"),
+    ("load_safety_factor_yield", "load: safety factor against fea.yield_fs (body von Mises)"),
     ("theta_cs_deg", "CS rotation θ_cs (deg)"),
     ("torsional_stiffness_nm_per_arcmin", "torsional stiffness (N·m/arcmin)"),
 ]
@@ -68,7 +75,50 @@ def compare(results: str | Path, case) -> dict:
                       "paper_approximate": paper[0] if paper else None,
                       "paper_precise": paper[1] if paper else None,
                       "paper_note": PAPER_TEXT.get(key, "")})
-    return {"case": case.name, "rows": table, "designs": rows, "provenance": provenance(case)}
+    return {"case": case.name, "rows": table, "claims": claims(rows), "designs": rows,
+            "provenance": provenance(case)}
+
+
+def claims(rows: dict) -> list[dict]:
+    """The paper's three claims, each with its metric for both designs and a verdict.
+
+    1. max FS body von Mises (contact patches excluded) ≈ 40 % lower in the precise design: agrees if
+       it is 20–60 % lower, "direction only" if lower by less or more, else disagrees;
+    2. root-fillet σ1 of the main load-bearing teeth 10–15 MPa lower: agrees if 5–25 MPa lower;
+    3. contact stress more uniform: agrees if the CV of the main pairs' peak pressures is lower
+       (the number of loaded pairs is reported beside it; the paper: 6–7 pairs, precise).
+
+    The mesh-convergence status of a metric is not known from one run (``cases/studies/
+    mesh_convergence.toml`` measures it): "not assessed" unless the rows carry it.
+    """
+    a, p = rows.get("approximate", {}), rows.get("precise", {})
+
+    def verdict(key, test):
+        x, y = a.get(key), p.get(key)
+        if x is None or y is None:
+            return x, y, "not computed"
+        return x, y, test(x, y)
+
+    def c1(x, y):
+        r = (x - y) / x if x else 0.0
+        return "agrees" if 0.2 <= r <= 0.6 else ("direction only" if r > 0 else "disagrees")
+
+    def c2(x, y):
+        d = x - y
+        return "agrees" if 5.0 <= d <= 25.0 else ("direction only" if d > 0 else "disagrees")
+
+    out = []
+    for key, claim, test in (
+            ("load_fs_body_vm_max_mpa", "the precise design lowers the FS body von Mises by ≈ 40 %", c1),
+            ("main_root_s1_mean_mpa", "the precise design lowers the root-fillet stress of the main "
+                                      "load-bearing teeth by 10–15 MPa", c2),
+            ("main_peak_pressure_cv", "the precise design's contact stress is more uniform",
+             lambda x, y: "agrees" if y < x else "disagrees")):
+        x, y, v = verdict(key, test)
+        out.append({"metric": key, "paper": claim, "approximate": x, "precise": y, "verdict": v,
+                    "convergence": p.get(key + "_convergence", "not assessed")})
+    out[2]["loaded_pairs"] = {"approximate": a.get("loaded_pairs"), "precise": p.get("loaded_pairs")}
+    return out
 
 
 def _fmt(v) -> str:
@@ -89,6 +139,20 @@ def markdown(cmp: dict) -> str:
                  if r["paper_approximate"] is not None else r["paper_note"] or "–")
         lines.append(f"| {r['label']} | {_fmt(r['approximate'])} | {_fmt(r['precise'])} | "
                      f"{_fmt(r['difference'])}{rel} | {paper} |")
+    if cmp.get("claims"):
+        lines += ["", "## The paper's three claims", "",
+                  "| claim (paper) | metric | approximate | precise | verdict | mesh convergence |",
+                  "|---|---|---|---|---|---|"]
+        for c in cmp["claims"]:
+            extra = ""
+            if "loaded_pairs" in c:
+                lp = c["loaded_pairs"]
+                extra = f" (loaded pairs {_fmt(lp['approximate'])} / {_fmt(lp['precise'])}; paper: 6–7, precise)"
+            lines.append(f"| {c['paper']}{extra} | `{c['metric']}` | {_fmt(c['approximate'])} | "
+                         f"{_fmt(c['precise'])} | {c['verdict']} | {c['convergence']} |")
+        lines += ["", "Main load-bearing teeth: the most loaded pairs that together carry 80 % of the pair "
+                  "force. Body stresses: FS elements outside 10 contact half-widths of every pressurised "
+                  "facet, SPR recovery (docs/stresses.md)."]
     prov = cmp["provenance"]
     lines += ["", f"Case hash `{prov['case_hash']}`, code `{prov['code_version']}`."]
     return "\n".join(lines) + "\n"

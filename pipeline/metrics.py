@@ -104,6 +104,42 @@ def _most_loaded(detail: dict) -> dict[str, Any]:
             "most_loaded_root_stress_mpa": pair_mean(s1, k)}
 
 
+MAIN_SHARE = 0.8   # the main load-bearing teeth: the most loaded pairs that together carry 80 % of the force
+
+
+def main_teeth(pairs: dict) -> list[str]:
+    """The most loaded pairs (tooth keys of ``contact_pairs.pairs``) that together carry MAIN_SHARE of
+    the total pair force (by descending force, the pair that crosses the share included)."""
+    f = sorted(((v["force_N"], k) for k, v in pairs.items()), reverse=True)
+    total = sum(x for x, _ in f)
+    out, acc = [], 0.0
+    for x, k in f:
+        if total <= 0 or acc >= MAIN_SHARE * total:
+            break
+        out.append(k)
+        acc += x
+    return out
+
+
+def main_teeth_metrics(detail: dict) -> dict[str, Any]:
+    """The paper's claims 2 and 3 on the main load-bearing teeth (``main_teeth``): their mean root σ1
+    (FS body, SPR, contact patches excluded) and the coefficient of variation of their pairs' peak
+    contact pressures (std / mean: 0 = uniform)."""
+    pairs = _get(detail, "contact_pairs", "pairs") or {}
+    bs = detail.get("body_stresses") or {}
+    if not pairs or not bs:
+        return {}
+    rep = bs[bs["recovery"]["reported"]]
+    root = rep.get("root_fillet_max_principal_per_loaded_tooth_MPa", {})
+    keys = main_teeth(pairs)
+    s1 = [root[k] for k in keys if root.get(k) is not None]
+    pk = [pairs[k]["peak_pressure_MPa"] for k in keys]
+    mean = sum(pk) / len(pk) if pk else 0.0
+    cv = (sum((x - mean) ** 2 for x in pk) / len(pk)) ** 0.5 / mean if mean > 0 else None
+    return {"main_teeth_n": len(keys), "main_root_s1_mean_mpa": sum(s1) / len(s1) if s1 else None,
+            "main_peak_pressure_cv": cv}
+
+
 def fea_metrics(d: dict) -> dict[str, Any]:
     """From fem's summary.json: the load step's headline numbers (and the assembly's max)."""
     out = {}
@@ -119,6 +155,8 @@ def fea_metrics(d: dict) -> dict[str, Any]:
             out[f"{step}_fs_rim_vm_max_mpa"] = m["fs_rim_von_mises_max"]
             out[f"{step}_root_body_s1_max_mpa"] = m["root_fillet_body_max_principal_max"]
             out[f"{step}_safety_factor_yield"] = m["safety_factor_yield"]
+        if step == "load":
+            out.update(main_teeth_metrics(m.get("detail", {})))
         if step == "load":
             out["root_stress_max_mpa"] = _get(m, "root_stress", "max")
             out.update(_most_loaded(m.get("detail", {})))
