@@ -101,80 +101,87 @@ def flank_pressure(path: Path, gear, fields: dict, tooth: int, title: str) -> Pa
 
 
 def von_mises_pair(path: Path, model, fields: dict, metrics: dict, title: str, zf: int,
-                   teeth_each_side: int = 1, scale: float = 1.0) -> Path:
+                   teeth_each_side: int = 1, scale: float = 1.0, exclusion: float = 10.0) -> Path:
     """Von Mises (MPa) around the most loaded tooth pair, coloured on the FS body-stress scale.
 
-    The window holds the most loaded FS tooth (largest pair force; the major-axis tooth if no pair
-    carries load), ``teeth_each_side`` neighbours each side and their root fillets, on the deformed
-    shape. The colour scale ends at the FS body maximum outside the contact patches
-    (``metrics["body_stresses"]``, SPR); higher values — the contact peaks — are drawn in the
-    "over" colour (white) and every loaded pair's contact is marked with its peak pressure.
-    Only whole elements inside the window are drawn (no triangles past the edges); FS and CS
-    outlines are drawn on the deformed shape.
+    The window holds the most loaded FS tooth (largest pair force; tooth 0 if no pair carries
+    load), ``teeth_each_side`` neighbours each side and their root fillets, on the deformed shape,
+    the tooth's axis vertical. The colour scale ends at the largest FS von Mises in the window
+    outside ``exclusion`` contact half-widths of every pair's contact (the body-stress rule of
+    :mod:`fem.stress_maxima`); higher values — the contact peaks — are drawn in the "over" colour
+    (white), and every contact in the window is marked with its peak pressure and force. Only whole
+    elements inside the window are drawn (no triangles past the edges); FS and CS outlines are
+    drawn. The title gives the whole FS body maximum (``metrics["body_stresses"]``) too.
     """
+    from matplotlib.collections import LineCollection
+
     m = model.mesh
     nv = m.nvertices
     P = m.doflocs[:, :nv]
-    x = P + scale * fields["U"][:, :nv]
+    U = scale * fields["U"][:, :nv]
+    x = P + U
     c = metrics.get("contact", {})
     force = np.asarray(c.get("pair_force_N", [0.0]))
     k = int(np.argmax(force)) if force.size and force.max() > 0 else 0
     th = 2 * np.pi * k / zf
-    # window in the tooth's own frame: ±(teeth_each_side + ½) pitches wide, from the rim to beyond the tip
     cth, sth = np.cos(th), np.sin(th)
-    loc = np.stack([cth * x[0] - sth * x[1], sth * x[0] + cth * x[1]])
+    rot = lambda v: np.stack([cth * v[0] - sth * v[1], sth * v[0] + cth * v[1]])  # noqa: E731
+    loc = rot(x)
     cen = loc[:, m.t].mean(axis=1)
     r_ref = np.hypot(*P[:, m.t].mean(axis=1))
     r_p = float(np.median(np.hypot(*P)))
     half = (teeth_each_side + 0.5) * 2 * np.pi * r_p / zf
-    bs = metrics.get("body_stresses", {})
-    rim = bs.get("spr", {}).get("rim", {}).get("von_mises", {})
-    vmax_body = bs.get("spr", {}).get("fs", {}).get("von_mises", {}).get("MPa")
-    lo_r = r_p - 1.2
-    hi_r = r_p + 0.9
-    inside = (np.abs(cen[0]) < half) & (r_ref > lo_r) & (r_ref < hi_r)
-    corners = loc[:, m.t]
-    inside &= np.all(np.abs(corners[0]) < half, axis=0)
-    tri = mtri.Triangulation(loc[0], loc[1], m.t[:, inside].T)
+    lo_r, hi_r = r_p - 1.2, r_p + 0.9
+    inside = (np.abs(cen[0]) < half) & (cen[1] > 0) & (r_ref > lo_r) & (r_ref < hi_r)
+    inside &= np.all(np.abs(loc[0][m.t]) < half, axis=0)
     vm = fields["vm"][:nv]
-    vtop = float(vmax_body) if vmax_body else float(np.percentile(vm[np.unique(m.t[:, inside])], 99))
+    # contacts in the window, placed on the deformed shape (the nearest vertex's displacement)
+    marks = []
+    for tk, pr in metrics.get("contact_pairs", {}).get("pairs", {}).items():
+        xy = np.asarray(pr["centroid_mm"])
+        j = int(np.argmin(np.hypot(P[0] - xy[0], P[1] - xy[1])))
+        q = rot(xy + U[:, j])
+        if abs(q[0]) < half and q[1] > 0 and lo_r < np.hypot(*xy) < hi_r:
+            b = 1e-3 * max(pr.get("half_width_um") or 0.0, np.nan_to_num(pr.get("hertz_half_width_um") or 0.0))
+            marks.append((q, b, pr))
+    fs_el = inside & (model.body == model.body_names.index("fs"))
+    nodes = np.unique(m.t[:, fs_el])
+    keep = np.ones(nodes.size, bool)
+    for q, b, _ in marks:
+        keep &= np.hypot(loc[0, nodes] - q[0], loc[1, nodes] - q[1]) >= exclusion * b + 0.01
+    vtop = float(vm[nodes[keep]].max()) if keep.any() else float(vm[nodes].max())
+    tri = mtri.Triangulation(loc[0], loc[1], m.t[:, inside].T)
     cmap = plt.get_cmap("viridis").copy()
     cmap.set_over("white")
     fig, ax = plt.subplots(figsize=(10, 6))
     tpc = ax.tripcolor(tri, vm, shading="gouraud", cmap=cmap, vmin=0.0, vmax=vtop)
-    cb = fig.colorbar(tpc, ax=ax, extend="max",
-                      label="von Mises (MPa); white: above the FS body maximum (contact peaks)")
+    cb = fig.colorbar(tpc, ax=ax, extend="max", label="von Mises (MPa); white: above the body scale (contacts)")
     cb.ax.tick_params(labelsize=8)
-    # outlines: boundary facets of each body inside the window
-    for name, col in (("fs", "k"), ("cs", "0.4")):
-        el = np.flatnonzero(inside & (model.body == model.body_names.index(name))) if name in model.body_names \
-            else np.zeros(0, int)
+    for name, col in (("fs", "k"), ("cs", "0.35")):
+        if name not in model.body_names:
+            continue
+        el = np.flatnonzero(inside & (model.body == model.body_names.index(name)))
         if not el.size:
             continue
         edges = np.sort(np.concatenate([m.t[[0, 1]][:, el], m.t[[1, 2]][:, el], m.t[[2, 0]][:, el]], axis=1), axis=0)
         u, cnt = np.unique(edges, axis=1, return_counts=True)
         bnd = u[:, cnt == 1]
-        segs = np.stack([loc[:, bnd[0]].T, loc[:, bnd[1]].T], axis=1)
-        from matplotlib.collections import LineCollection
-        ax.add_collection(LineCollection(segs, colors=col, linewidths=0.6))
-    # contact marks: every loaded pair in the window, at its force centroid, with its peak pressure
-    pairs = metrics.get("contact_pairs", {}).get("pairs", {})
-    for tk, pr in pairs.items():
-        xy = np.asarray(pr["centroid_mm"])
-        q = np.array([cth * xy[0] - sth * xy[1], sth * xy[0] + cth * xy[1]])
-        if abs(q[0]) < half and lo_r < np.hypot(*xy) < hi_r:
-            ax.plot(*q, "r+", ms=10, mew=1.5)
-            ax.annotate(f"{pr['peak_pressure_MPa']:.0f} MPa\n{pr['force_N']:.1f} N", q, xytext=(6, 6),
-                        textcoords="offset points", color="r", fontsize=7)
+        ax.add_collection(LineCollection(np.stack([loc[:, bnd[0]].T, loc[:, bnd[1]].T], axis=1), colors=col,
+                                         linewidths=0.6))
+    for q, b, pr in marks:
+        ax.add_patch(plt.Circle(q, exclusion * b + 0.01, fill=False, color="r", lw=0.6, ls="--"))
+        ax.annotate(f"{pr['peak_pressure_MPa']:.0f} MPa, {pr['force_N']:.1f} N", q, xytext=(8, -14),
+                    textcoords="offset points", color="r", fontsize=7)
     ax.set_aspect("equal")
     ax.set_xlim(-half, half)
     ys = loc[1, np.unique(m.t[:, inside])]
     ax.set_ylim(ys.min(), ys.max())
-    ax.set_xlabel("x along the pitch (mm), most loaded tooth's axis vertical")
+    ax.set_xlabel("x along the pitch (mm), the most loaded tooth's axis vertical")
     ax.set_ylabel("y (mm)")
-    sub = f"FS body max {vtop:.0f} MPa (outside contact patches, SPR)" if vmax_body else "body scale: 99th percentile"
-    if rim.get("MPa"):
-        sub += f"; rim max {rim['MPa']:.0f} MPa"
-    ax.set_title(f"{title}: tooth {k} (most loaded pair, {force[k] if force.size else 0:.1f} N)\n{sub}",
-                 fontsize=9)
+    bs = metrics.get("body_stresses", {})
+    glob = bs.get(bs.get("recovery", {}).get("reported", "spr"), {}).get("fs", {}).get("von_mises", {})
+    sub = f"colour scale: FS von Mises in this view outside the contact circles (dashed), {vtop:.0f} MPa"
+    if glob.get("MPa"):
+        sub += f"; whole FS body max {glob['MPa']:.0f} MPa at {glob['angle_deg']:.1f}°"
+    ax.set_title(f"{title}: tooth {k} (most loaded pair, {force[k] if force.size else 0:.1f} N)\n{sub}", fontsize=9)
     return save_figure(fig, path)

@@ -222,7 +222,9 @@ def body_stresses(model, sq: np.ndarray, regions: Regions, keep_el: np.ndarray, 
     vm_v, s1_v = von_mises(sv), max_principal(sv)
     t = model.mesh.t
     # an element's SPR value: the largest of its vertices' recovered values
-    vm_s, s1_s = np.nanmax(vm_v[t], axis=0), np.nanmax(s1_v[t], axis=0)
+    vm_s, s1_s = np.full(t.shape[1], np.nan), np.full(t.shape[1], np.nan)
+    fs = regions.fs
+    vm_s[fs], s1_s[fs] = np.max(vm_v[t[:, fs]], axis=0), np.max(s1_v[t[:, fs]], axis=0)
     ang = np.arctan2(c[0], c[1])
     tooth = np.mod(np.rint(ang * zf / (2 * math.pi)).astype(np.int64), zf)
     out = {"recovery": {"reported": RECOVERY, "spr": "superconvergent patch recovery (quadratic per vertex patch)",
