@@ -70,10 +70,11 @@ class DCA:
     hlf: float = _f(float, "must be >= 0 (pitch point to concave tangent point F, mm)", _nonneg)
     rho_a: float = _f(float, "must be > 0 (convex arc radius, mm)", _pos)
     rho_f: float = _f(float, "must be > 0 (concave arc radius, mm)", _pos)
-    root_fillet: float | str = _f(float, "must be > 0 (FS root fillet radius, mm; meshing only)",
+    root_fillet: float | str = _f(float, "must be > 0 (FS root fillet radius, mm; with a tip round also in the "
+                                  "conjugate stage)",
                                   _pos, default="0.3*m")
-    tip_round: float = _f(float, "must be >= 0 (FS tip edge radius, mm; meshing only; 0: the sharp tip corner "
-                          "of the spec's profile)", _nonneg, default=0.0)
+    tip_round: float = _f(float, "must be >= 0 (FS tip round radius, mm; 0: the sharp tip corner of the spec's "
+                          "profile; > 0: the rounded tooth in every stage)", _nonneg, default=0.0)
 
 
 CAM_SHAPES = ("ellipse", "cosine", "four_arc", "fourier")
@@ -306,7 +307,7 @@ class Optimise:
                                         "axis, no load, mm)", _nonneg, default="0.05*m")
     max_interference_um: float = _f(float, "must lie in [0, 0.1] µm (deepest FS–CS overlap accepted anywhere "
                                     "on the cycle)", lambda v: 0 <= v <= 0.1, default=0.001)
-    tip_round: float | str = _f(float, "must be >= 0 (FS tip round written to the design, mm; meshing only)",
+    tip_round: float | str = _f(float, "must be >= 0 (FS tip round written to the design, mm)",
                                 _nonneg, default="0.1*m")
     popsize: int = _f(int, "must be an integer in [4, 100] (differential evolution: population per parameter)",
                       lambda v: 4 <= v <= 100, default=10)

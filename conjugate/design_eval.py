@@ -50,7 +50,7 @@ class EvalSettings:
     check_step_deg: float = 0.25         # φ1 sampling of the continuous minimum
     root_fillet_max: float = 0.127       # mm: the root fillet is the largest ≤ this that keeps min_root_land
     min_root_land: float = 0.03175       # mm
-    tip_round: float = 0.03175           # mm (meshing only)
+    tip_round: float = 0.03175           # mm (the design's tip round)
 
 
 # ---------------------------------------------------------------------------- tooth space
