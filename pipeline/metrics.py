@@ -175,7 +175,12 @@ FEA_KEYS = ("assembly_fs_vm_max_mpa", "assembly_cs_vm_max_mpa", "load_fs_vm_max_
             "root_stress_max_mpa", "most_loaded_tooth", "most_loaded_root_stress_mpa", "most_loaded_share",
             "loaded_pairs", "peak_pressure_mpa", "tip_hertz_p0_mpa", "theta_cs_deg",
             "torsional_stiffness_nm_per_arcmin", "tip_clearance_min_um", "torque_balance_rel",
-            "max_penetration_um")
+            "max_penetration_um",
+            # body stresses outside the contact patches and the paper's claims (docs/stresses.md)
+            "assembly_fs_body_vm_max_mpa", "assembly_fs_rim_vm_max_mpa", "assembly_root_body_s1_max_mpa",
+            "assembly_safety_factor_yield", "load_fs_body_vm_max_mpa", "load_fs_rim_vm_max_mpa",
+            "load_root_body_s1_max_mpa", "load_safety_factor_yield", "main_teeth_n", "main_root_s1_mean_mpa",
+            "main_peak_pressure_cv")
 
 READERS = (
     ("conjugate.json", conjugate_metrics),
