@@ -104,6 +104,42 @@ def _most_loaded(detail: dict) -> dict[str, Any]:
             "most_loaded_root_stress_mpa": pair_mean(s1, k)}
 
 
+MAIN_SHARE = 0.8   # the main load-bearing teeth: the most loaded pairs that together carry 80 % of the force
+
+
+def main_teeth(pairs: dict) -> list[str]:
+    """The most loaded pairs (tooth keys of ``contact_pairs.pairs``) that together carry MAIN_SHARE of
+    the total pair force (by descending force, the pair that crosses the share included)."""
+    f = sorted(((v["force_N"], k) for k, v in pairs.items()), reverse=True)
+    total = sum(x for x, _ in f)
+    out, acc = [], 0.0
+    for x, k in f:
+        if total <= 0 or acc >= MAIN_SHARE * total:
+            break
+        out.append(k)
+        acc += x
+    return out
+
+
+def main_teeth_metrics(detail: dict) -> dict[str, Any]:
+    """The paper's claims 2 and 3 on the main load-bearing teeth (``main_teeth``): their mean root σ1
+    (FS body, SPR, contact patches excluded) and the coefficient of variation of their pairs' peak
+    contact pressures (std / mean: 0 = uniform)."""
+    pairs = _get(detail, "contact_pairs", "pairs") or {}
+    bs = detail.get("body_stresses") or {}
+    if not pairs or not bs:
+        return {}
+    rep = bs[bs["recovery"]["reported"]]
+    root = rep.get("root_fillet_max_principal_per_loaded_tooth_MPa", {})
+    keys = main_teeth(pairs)
+    s1 = [root[k] for k in keys if root.get(k) is not None]
+    pk = [pairs[k]["peak_pressure_MPa"] for k in keys]
+    mean = sum(pk) / len(pk) if pk else 0.0
+    cv = (sum((x - mean) ** 2 for x in pk) / len(pk)) ** 0.5 / mean if mean > 0 else None
+    return {"main_teeth_n": len(keys), "main_root_s1_mean_mpa": sum(s1) / len(s1) if s1 else None,
+            "main_peak_pressure_cv": cv}
+
+
 def fea_metrics(d: dict) -> dict[str, Any]:
     """From fem's summary.json: the load step's headline numbers (and the assembly's max)."""
     out = {}
@@ -114,6 +150,13 @@ def fea_metrics(d: dict) -> dict[str, Any]:
         m = st.get("metrics", st)
         out[f"{step}_fs_vm_max_mpa"] = _get(m, "fs_von_mises_max", "value")
         out[f"{step}_cs_vm_max_mpa"] = _get(m, "cs_von_mises_max", "value")
+        if "fs_body_von_mises_max" in m:   # body stresses outside the contact patches (docs/stresses.md)
+            out[f"{step}_fs_body_vm_max_mpa"] = m["fs_body_von_mises_max"]
+            out[f"{step}_fs_rim_vm_max_mpa"] = m["fs_rim_von_mises_max"]
+            out[f"{step}_root_body_s1_max_mpa"] = m["root_fillet_body_max_principal_max"]
+            out[f"{step}_safety_factor_yield"] = m["safety_factor_yield"]
+        if step == "load":
+            out.update(main_teeth_metrics(m.get("detail", {})))
         if step == "load":
             out["root_stress_max_mpa"] = _get(m, "root_stress", "max")
             out.update(_most_loaded(m.get("detail", {})))
@@ -132,7 +175,12 @@ FEA_KEYS = ("assembly_fs_vm_max_mpa", "assembly_cs_vm_max_mpa", "load_fs_vm_max_
             "root_stress_max_mpa", "most_loaded_tooth", "most_loaded_root_stress_mpa", "most_loaded_share",
             "loaded_pairs", "peak_pressure_mpa", "tip_hertz_p0_mpa", "theta_cs_deg",
             "torsional_stiffness_nm_per_arcmin", "tip_clearance_min_um", "torque_balance_rel",
-            "max_penetration_um")
+            "max_penetration_um",
+            # body stresses outside the contact patches and the paper's claims (docs/stresses.md)
+            "assembly_fs_body_vm_max_mpa", "assembly_fs_rim_vm_max_mpa", "assembly_root_body_s1_max_mpa",
+            "assembly_safety_factor_yield", "load_fs_body_vm_max_mpa", "load_fs_rim_vm_max_mpa",
+            "load_root_body_s1_max_mpa", "load_safety_factor_yield", "main_teeth_n", "main_root_s1_mean_mpa",
+            "main_peak_pressure_cv")
 
 READERS = (
     ("conjugate.json", conjugate_metrics),
