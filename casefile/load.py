@@ -7,6 +7,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+from .budget import check_mesh_budget, check_torque
 from .schema import OPTIONAL_SECTIONS, REQUIRED_SECTIONS, SECTIONS, TOP_LEVEL, Case, CaseError
 
 
@@ -93,6 +94,10 @@ def load_case_dict(raw: dict, source: str = "") -> Case:
     case = Case(name=name, description=desc, gear=gear, **parts)
     _check_cam_keys(raw.get("cam", {}), case.cam.shape, source)
     check_geometry(case, source)
+    check_blank(case, source)
+    check_cs_outer(case, source)
+    check_mesh_budget(case, source)
+    check_torque(case, source)
     return case
 
 
@@ -163,3 +168,56 @@ def check_cam(case: Case, source: str = "") -> None:
         raise CaseError(key, val, f"the rim cannot follow this cam: peak bending stress E_fs·t/2·|Δκ| = "
                         f"{bend['stress_mpa']:.1f} MPa (at φ = {bend['at_phi_deg']:.2f}°) exceeds "
                         f"cam.max_bending_ratio·fea.yield_fs = {limit:.1f} MPa", source)
+
+
+def check_blank(case: Case, source: str = "") -> None:
+    """The FS root fillet and tip round fit the tooth (the rules ``meshing.fs_geometry`` builds by).
+
+    Root fillet: smaller than ρf, tangent to the concave arc between F and the root circle, and
+    clear of the next tooth's fillet (root land > 0). Tip round (if > 0): smaller than ρa,
+    tangent to the convex arc above A and to the tip circle, leaving a tip flat between the two.
+    """
+    from conjugate.manufacture import ToothBlank  # local import: conjugate imports casefile
+
+    tb = ToothBlank.from_case(case)
+    fl, rf, rt = tb.flank, case.dca.root_fillet, case.dca.tip_round
+    if rf >= fl.rho_f:
+        raise CaseError("dca.root_fillet", rf, "the root fillet must be smaller than the concave arc radius "
+                        f"dca.rho_f = {fl.rho_f} mm", source)
+    try:
+        land = tb.root_land(rf)
+    except ValueError:
+        land = None
+    if land is None or land <= 0:
+        raise CaseError("dca.root_fillet", rf, "the root fillet does not fit between the concave arc, the root "
+                        "circle and the next tooth's fillet; the largest that fits this tooth is "
+                        f"{tb.max_fillet_axis():.4f} mm", source)
+    if rt <= 0:
+        return
+    if rt >= fl.rho_a:
+        raise CaseError("dca.tip_round", rt, "the tip round must be smaller than the convex arc radius "
+                        f"dca.rho_a = {fl.rho_a} mm", source)
+    try:
+        *_, flat, above_a = tb.tip_round(rt)
+    except ValueError:
+        raise CaseError("dca.tip_round", rt, "no circle of this radius is tangent to both the convex arc and "
+                        "the tip circle", source) from None
+    if not above_a > 0:
+        raise CaseError("dca.tip_round", rt, "the tip round does not fit on the convex arc: it must end above "
+                        f"the tangent point A (it ends {-above_a * 1e3:.1f} µm of arc below A)", source)
+    if not flat > 0:
+        raise CaseError("dca.tip_round", rt, "the tip rounds of the two flanks overlap: the tip circle must keep "
+                        f"a flat between them (tip thickness of the sharp tooth {tb.tip_thickness():.4f} mm)",
+                        source)
+
+
+def check_cs_outer(case: Case, source: str = "") -> None:
+    """The CS outer circle lies at least 4·t beyond the tooth-space bottom circle a + y_tip + c_tip
+    (the rule ``meshing.cs_geometry`` applies to the built ring)."""
+    from conjugate.dca import DCAFlank  # local import: conjugate imports casefile
+
+    r_bottom = case.neutral.major_radius + DCAFlank.from_case(case).y_tip + case.cs_profile.c_tip
+    need = r_bottom + 4 * case.gear.t
+    if case.mesh.cs_outer_radius < need:
+        raise CaseError("mesh.cs_outer_radius", case.mesh.cs_outer_radius, "must exceed the CS tooth-space bottom "
+                        f"radius {r_bottom:.4f} mm by at least 4·t (>= {need:.4f} mm)", source)

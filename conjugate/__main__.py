@@ -5,12 +5,26 @@ cs_conjugate.csv, meshing.png, branches.png (all atomically).
 """
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 
 from casefile.cli import case_or_exit, stage_parser
 
+from .arcfit import MIN_POINTS
 from .output import write_conjugate
+
+
+def no_conjugate_message(case, method: str, n_valid: int, n_roots: int) -> str | None:
+    """Why a conjugate result cannot feed the CS fit (None if it can)."""
+    if n_valid >= MIN_POINTS:
+        return None
+    d = case.dca
+    return (f"{case.name}/{method}: the DCA tooth has no usable conjugate: {n_valid} valid of {n_roots} "
+            f"conjugate points (the CS fit needs at least {MIN_POINTS})"
+            + ("; the others are cut by other positions of the tooth" if n_roots > n_valid else "")
+            + f". Check the [dca] shape (rho_a = {d.rho_a}, rho_f = {d.rho_f}, "
+            f"delta = {d.delta}) against the gear (gear.w0_star = {case.gear.w0_star}).")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -25,6 +39,12 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.perf_counter()
         res = solve(case, method)
         dt = time.perf_counter() - t0
+        n_valid = len(res.points()["u"])
+        why = no_conjugate_message(case, method, n_valid, sum(len(b.u) for b in res.branches))
+        if why:   # nothing is written for this method, and an older result is withdrawn
+            (Path(args.out) / case.name / method / "conjugate.json").unlink(missing_ok=True)
+            print(f"error: {why}", file=sys.stderr)
+            return 2
         out = write_conjugate(res, Path(args.out) / case.name / method, seconds=dt)
         print(f"[conjugate] {case.name}/{method}: {dt:.2f} s -> {out}")
         for z in res.zones:

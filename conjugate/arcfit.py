@@ -32,6 +32,7 @@ import numpy as np
 from scipy import optimize
 
 UM = 1e-3  # one micrometre in mm
+MIN_POINTS = 12  # fewest conjugate points the three-piece fit (6 parameters) accepts
 
 
 @dataclass(frozen=True)
@@ -201,8 +202,8 @@ def fit_flank(q: np.ndarray, mode: str = "clearance", x0: np.ndarray | None = No
     if mode not in ("lsq", "clearance"):
         raise ValueError(f"fit mode must be 'lsq' or 'clearance', got {mode!r}")
     q = np.asarray(q, dtype=float)
-    if q.ndim != 2 or q.shape[1] != 2 or len(q) < 12:
-        raise ValueError(f"need at least 12 points of shape (n, 2), got {q.shape}")
+    if q.ndim != 2 or q.shape[1] != 2 or len(q) < MIN_POINTS:
+        raise ValueError(f"need at least {MIN_POINTS} points of shape (n, 2), got {q.shape}")
     v0 = initial_guess(q) if x0 is None else np.asarray(x0, dtype=float)
 
     def res(z):  # deviations in µm as a function of scaled offsets

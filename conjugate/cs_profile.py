@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import csv
 import math
+import sys
 import time
 from pathlib import Path
 
@@ -40,7 +41,9 @@ def load_conjugate_points(path: str | Path) -> np.ndarray:
         raise FileNotFoundError(f"{path} missing: run `make conjugate` first")
     with path.open() as fh:
         rows = list(csv.DictReader(fh))
-    if not rows or not {"x2", "y2"} <= set(rows[0]):
+    if not rows:
+        raise ValueError(f"{path} holds no conjugate points (the design has no valid conjugate)")
+    if not {"x2", "y2"} <= set(rows[0]):
         raise ValueError(f"{path}: expected columns x2, y2")
     q = np.array([[float(r["x2"]), float(r["y2"])] for r in rows])
     return q[np.argsort(-q[:, 1], kind="stable")]
@@ -185,8 +188,12 @@ def main(argv: list[str] | None = None) -> int:
     for method in case.conjugate.methods:
         t0 = time.perf_counter()
         d = root / method
-        q = load_conjugate_points(d / "cs_conjugate.csv")
-        fr, ts = build_profile(case, method, q)
+        try:
+            q = load_conjugate_points(d / "cs_conjugate.csv")
+            fr, ts = build_profile(case, method, q)
+        except (FileNotFoundError, ValueError) as exc:   # no or too few conjugate points, a fit that fails
+            print(f"error: {case.name}/{method}: no CS profile: {exc}", file=sys.stderr)
+            return 2
         dt = time.perf_counter() - t0
         write_json(d / "cs_profile.json", profile_record(case, method, q, fr, ts, dt))
         s = ts.sample(0.0005)

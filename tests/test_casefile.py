@@ -67,6 +67,20 @@ BAD = [
      ">= 0"),
     ("flank-core-radius-negative", lambda d: d.setdefault("mesh", {}).update(flank_core_radius=-0.01),
      "mesh.flank_core_radius", ">= 0"),
+    # checked by the loader, before any stage: sizes that would make gmsh run until killed, a torque
+    # beyond the rim's yield, a tip round / root fillet / CS outer circle that the mesh stage cannot build
+    ("mesh-size-absurd", lambda d: d.setdefault("mesh", {}).update(h_flank=1e-9), "mesh.h_flank",
+     "above the limit of 10,000,000"),
+    ("mesh-rim-absurd", lambda d: d.setdefault("mesh", {}).update(h_rim=1e-6), "mesh.h_rim", "triangles"),
+    ("mesh-sagitta-absurd", lambda d: d.setdefault("mesh", {}).update(sag_um=1e-9), "mesh.sag_um", "triangles"),
+    ("torque-beyond-yield", lambda d: d.setdefault("fea", {}).update(torque=1e9), "fea.torque",
+     "rim's shear yield torque"),
+    ("tip-round-too-big", setk("dca", "tip_round", 0.5), "dca.tip_round", "above the tangent point A"),
+    ("root-fillet-too-big", setk("dca", "root_fillet", 1.0), "dca.root_fillet",
+     "smaller than the concave arc radius"),
+    ("root-fillet-overlap", setk("dca", "root_fillet", 0.03), "dca.root_fillet", "largest that fits"),
+    ("cs-outer-too-small", lambda d: d.setdefault("mesh", {}).update(cs_outer_radius=25.0), "mesh.cs_outer_radius",
+     "by at least 4·t"),
 ]
 
 
@@ -130,3 +144,46 @@ def test_source_hash_moves_with_code_only(tmp_path):
     assert source_hash(tmp_path) != h0
     f.unlink()
     assert source_hash(tmp_path) != h0
+
+
+def test_mesh_budget_is_a_lower_bound_of_the_default_mesh(case160):
+    """The per-key triangle bounds stay below the default mesh's own count (precise design,
+    FS + CS + cam ≈ 0.53 M triangles, docs/meshing.md), each key set to its default-level value;
+    so a bound above the limit means a mesh at least that large."""
+    import dataclasses
+
+    from casefile.budget import MAX_TRIANGLES, mesh_lower_bounds
+
+    t = case160.gear.t
+    mesh = dataclasses.replace(case160.mesh, h_flank=0.025, h_tooth=0.06, h_rim=t / 5, h_cs_max=0.8, h_cam=1.0,
+                               sag_um=0.1, h_patch=0.006, h_tip=0.0002, h_flank_core=0.001, h_fillet=0.00135)
+    bounds = mesh_lower_bounds(dataclasses.replace(case160, mesh=mesh))
+    assert len(bounds) == 10
+    assert max(bounds.values()) < 530_000 < MAX_TRIANGLES
+
+
+def test_torque_bound_is_the_thin_tube_shear_yield(case160):
+    """T_y = τ_y·2π·r²·t·b for a thin tube in torsion (τ = T / (2π r² t b)), τ_y = σ_y/√3."""
+    import math
+
+    from casefile.budget import rim_yield_torque
+
+    tau = rim_yield_torque(case160) * 1e3 / (2 * math.pi * case160.r_m ** 2 * case160.gear.t * 10.0)
+    assert tau == pytest.approx(835.0 / math.sqrt(3), rel=1e-12)
+
+
+def test_design_without_conjugate_stops_the_conjugate_stage(tmp_path, capsys):
+    """dca.rho_a = 1e6 passes the loader (a valid, nearly straight flank) but no point of it is
+    conjugate: the stage exits with status 2 and a message, and writes nothing for the profile stage."""
+    import tomli_w
+
+    from conjugate.__main__ import main
+
+    d = variant(setk("dca", "rho_a", 1e6))
+    path = tmp_path / "flat.toml"
+    path.write_text(tomli_w.dumps(d))
+    assert main([str(path), "--out", str(tmp_path / "res"), "--method", "precise"]) == 2
+    err = capsys.readouterr().err
+    assert "no usable conjugate" in err and "0 valid of" in err and "rho_a = 1000000.0" in err
+    assert not (tmp_path / "res" / "dca160" / "precise" / "conjugate.json").exists()
+    assert not (tmp_path / "res" / "dca160" / "precise" / "cs_conjugate.csv").exists()

@@ -1,0 +1,95 @@
+"""What a case asks of the machine, bounded from the case alone, before any stage runs.
+
+- Mesh size: every explicit element size of ``[mesh]`` (and ``[advanced.mesh]``) forces a number
+  of triangles by itself: a curve of length L meshed at size ≤ h has at least L/h edges, each on at
+  least one triangle; a region of area A whose elements are all ≤ h has at least A/(√3/4·h²)
+  triangles (the equilateral triangle of side h is the largest one). Each bound uses one key alone,
+  so it is a lower bound on the whole mesh whatever the other keys are. A case whose bound exceeds
+  :data:`MAX_TRIANGLES` is refused before gmsh starts (gmsh would otherwise run until killed).
+- Torque: the flexspline rim (wall t, face width b, neutral radius r_m) yields in shear at
+  T_y = 2π·r_m²·t·b·σ_y/√3 (thin-walled tube, von Mises shear yield σ_y/√3); a torque above it
+  is refused.
+
+Units: mm, N, MPa; torques in N·m.
+"""
+from __future__ import annotations
+
+import math
+
+from .schema import Case, CaseError
+
+# The default level has ≈ 0.5 M triangles (FS + CS + cam), the fine one ≈ 1 M; the FEA needs ≈ 16 kB
+# per triangle (P2: ≈ 4 DOFs per triangle, measured ≈ 4 kB per DOF), so the limit is ≈ 160 GB of FEA.
+MAX_TRIANGLES = 10_000_000
+KB_PER_TRIANGLE = 16.0
+_EQ = math.sqrt(3.0) / 4.0
+
+
+def _engaged_teeth(z: int, engagement_deg: float) -> float:
+    """Teeth within ±engagement_deg of both major axes (at most z)."""
+    return min(float(z), z * 4.0 * engagement_deg / 360.0)
+
+
+def mesh_lower_bounds(case: Case) -> dict[str, float]:
+    """Per explicit (non-zero) size key of ``[mesh]``: the triangles it forces alone (a lower bound)."""
+    from conjugate.dca import DCAFlank   # local import: the conjugate package imports casefile
+
+    mk, g = case.mesh, case.gear
+    fl = DCAFlank.from_case(case)
+    L = fl.length                                         # one flank, tip to root (mm)
+    n_fs, n_cs = _engaged_teeth(g.zf, mk.engagement_deg), _engaged_teeth(g.zc, mk.engagement_deg)
+    r_root, r_tip, r_bore = case.r_m + fl.y_root, case.r_m + fl.y_tip, case.r_m - g.t / 2.0
+    r_out = mk.cs_outer_radius
+    circles = (r_root, r_tip, r_bore, r_out, case.a)      # the large circles meshed at the sagitta size
+    out: dict[str, float] = {}
+    if mk.h_flank > 0:      # engaged flanks, both sides, FS and CS
+        out["mesh.h_flank"] = 2.0 * L * (n_fs + n_cs) / mk.h_flank
+    if mk.h_tooth > 0:      # the other flanks
+        out["mesh.h_tooth"] = 2.0 * L * (g.zf - n_fs + g.zc - n_cs) / mk.h_tooth
+    if mk.h_fillet > 0:     # engaged FS root fillets: half the radius times the corner's turn π/2 − θ_root
+        out["mesh.h_fillet"] = n_fs * case.dca.root_fillet * max(0.0, math.pi / 2 - fl.theta_root) / mk.h_fillet
+    if mk.h_rim > 0:        # FS rim between bore and root circle
+        out["mesh.h_rim"] = math.pi * (r_root ** 2 - r_bore ** 2) / (_EQ * mk.h_rim ** 2)
+    if mk.h_cs_max > 0:     # CS ring beyond the tooth-space bottoms
+        r_b = case.a + fl.y_tip
+        out["mesh.h_cs_max"] = math.pi * max(0.0, r_out ** 2 - r_b ** 2) / (_EQ * mk.h_cs_max ** 2)
+    if mk.h_cam > 0:
+        out["mesh.h_cam"] = math.pi * r_bore ** 2 / (_EQ * mk.h_cam ** 2)
+    if mk.sag_um > 0:       # an arc of radius R at sagitta s: edges ≤ √(8·R·s)
+        s = mk.sag_um * 1e-3
+        out["mesh.sag_um"] = sum(2 * math.pi * R / math.sqrt(8.0 * R * s) for R in circles)
+    if mk.h_patch > 0 and mk.patch_radius > 0:     # one tip-contact patch (a disc)
+        out["mesh.h_patch"] = math.pi * mk.patch_radius ** 2 / (_EQ * mk.h_patch ** 2)
+    if mk.h_tip > 0 and mk.tip_core_radius > 0:     # one tip core: the boundary across it
+        out["mesh.h_tip"] = 2.0 * mk.tip_core_radius / mk.h_tip
+    if mk.h_flank_core > 0 and mk.flank_core_radius > 0:
+        out["mesh.h_flank_core"] = 2.0 * mk.flank_core_radius / mk.h_flank_core
+    return out
+
+
+def check_mesh_budget(case: Case, source: str = "") -> None:
+    """Refuse a case whose explicit mesh sizes alone force more than :data:`MAX_TRIANGLES` triangles."""
+    for key, n in mesh_lower_bounds(case).items():
+        if n > MAX_TRIANGLES:
+            section, name = key.split(".")
+            gb = n * KB_PER_TRIANGLE / 1e6
+            raise CaseError(key, getattr(case.mesh, name),
+                            f"this size alone forces at least {n:.3g} triangles (≈ {gb:.3g} GB for the FEA at "
+                            f"≈ {KB_PER_TRIANGLE:g} kB per triangle), above the limit of {MAX_TRIANGLES:,} "
+                            "(the fine level has ≈ 1 M); use a larger size, or 0 for the level's", source)
+
+
+def rim_yield_torque(case: Case) -> float:
+    """Torque (N·m) at which the FS rim yields in shear: 2π·r_m²·t·b·σ_y/√3 / 1000."""
+    f = case.fea
+    return 2.0 * math.pi * case.r_m ** 2 * case.gear.t * f.face_width * f.yield_fs / math.sqrt(3.0) / 1000.0
+
+
+def check_torque(case: Case, source: str = "") -> None:
+    """Refuse an output torque above the rim's shear yield torque."""
+    ty = rim_yield_torque(case)
+    if case.fea.torque > ty:
+        raise CaseError("fea.torque", case.fea.torque,
+                        f"must not exceed the rim's shear yield torque 2π·r_m²·t·face_width·yield_fs/√3 = "
+                        f"{ty:.4g} N·m (r_m = {case.r_m:.4g} mm, t = {case.gear.t} mm, face_width = "
+                        f"{case.fea.face_width} mm, yield_fs = {case.fea.yield_fs} MPa)", source)
