@@ -21,6 +21,7 @@ from .schema import (
     case_to_dict,
 )
 from .load import load_case, load_case_dict
+from .write import case_to_raw, to_toml, with_overrides
 
 __all__ = [
     "Backlash",
@@ -34,4 +35,7 @@ __all__ = [
     "case_to_dict",
     "load_case",
     "load_case_dict",
+    "case_to_raw",
+    "to_toml",
+    "with_overrides",
 ]

@@ -1,6 +1,7 @@
 """Read a TOML case, check every key, resolve defaults, run the geometric checks."""
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import tomllib
@@ -8,7 +9,8 @@ from pathlib import Path
 from typing import Any
 
 from .budget import check_mesh_budget, check_torque
-from .schema import OPTIONAL_SECTIONS, REQUIRED_SECTIONS, SECTIONS, TOP_LEVEL, Case, CaseError
+from .schema import (ADVANCED, ADVANCED_SECTION, OPTIONAL_SECTIONS, REQUIRED_SECTIONS, SECTIONS, TOP_LEVEL, Case,
+                     CaseError, is_advanced)
 
 
 def _typename(kind: type) -> str:
@@ -42,14 +44,37 @@ def _resolve_expr(key: str, expr: str, m: float, source: str) -> float:
     return float(coef) * m
 
 
+def _merge_advanced(name: str, cls: type, raw: Any, adv: Any, source: str) -> Any:
+    """The section's keys from ``[name]`` and ``[advanced.name]`` in one table."""
+    if not isinstance(raw, dict):
+        raise CaseError(name, raw, "must be a table ([" + name + "])", source)
+    if adv is None:
+        return raw
+    if not isinstance(adv, dict):
+        raise CaseError(f"{ADVANCED_SECTION}.{name}", adv, f"must be a table ([{ADVANCED_SECTION}.{name}])", source)
+    allowed = ADVANCED.get(name, ())
+    for k in adv:
+        if k not in allowed:
+            user = k in {f.name for f in dataclasses.fields(cls)}
+            raise CaseError(f"{ADVANCED_SECTION}.{name}.{k}", adv[k],
+                            (f"is a designer's key: set it in [{name}]" if user else "unknown key")
+                            + f"; allowed in [{ADVANCED_SECTION}.{name}]: {', '.join(allowed)}", source)
+        if k in raw:
+            raise CaseError(f"{name}.{k}", raw[k], f"is given twice, in [{name}] and in [{ADVANCED_SECTION}.{name}]",
+                            source)
+    return {**raw, **adv}
+
+
 def _section(name: str, cls: type, raw: Any, m: float | None, source: str):
     if not isinstance(raw, dict):
         raise CaseError(name, raw, "must be a table ([" + name + "])", source)
     fields = {f.name: f for f in dataclasses.fields(cls)}
     for k in raw:
         if k not in fields:
-            raise CaseError(f"{name}.{k}", raw[k],
-                            f"unknown key; allowed in [{name}]: {', '.join(fields)}", source)
+            user = [f for f in fields if not is_advanced(name, f)]
+            adv = ADVANCED.get(name, ())
+            raise CaseError(f"{name}.{k}", raw[k], f"unknown key; allowed in [{name}]: {', '.join(user)}"
+                            + (f"; in [{ADVANCED_SECTION}.{name}]: {', '.join(adv)}" if adv else ""), source)
     values = {}
     for fname, f in fields.items():
         key = f"{name}.{fname}"
@@ -75,9 +100,16 @@ def _section(name: str, cls: type, raw: Any, m: float | None, source: str):
 def load_case_dict(raw: dict, source: str = "") -> Case:
     """Validate a parsed case dictionary and return the resolved :class:`Case`."""
     for k in raw:
-        if k not in SECTIONS and k not in TOP_LEVEL:
+        if k not in SECTIONS and k not in TOP_LEVEL and k != ADVANCED_SECTION:
             raise CaseError(k, raw[k], "unknown top-level key; allowed: "
-                            + ", ".join((*TOP_LEVEL, *SECTIONS)), source)
+                            + ", ".join((*TOP_LEVEL, *SECTIONS, ADVANCED_SECTION)), source)
+    advanced = raw.get(ADVANCED_SECTION, {})
+    if not isinstance(advanced, dict):
+        raise CaseError(ADVANCED_SECTION, advanced, f"must be a table ([{ADVANCED_SECTION}])", source)
+    for k in advanced:
+        if k not in ADVANCED:
+            raise CaseError(f"{ADVANCED_SECTION}.{k}", advanced[k], f"unknown section of [{ADVANCED_SECTION}]; "
+                            f"allowed: {', '.join(ADVANCED)}", source)
     name = raw.get("name")
     if not isinstance(name, str) or not name or not name.replace("_", "").replace("-", "").isalnum():
         raise CaseError("name", name, "is required: a non-empty string of letters, digits, '-' or '_'",
@@ -89,7 +121,7 @@ def load_case_dict(raw: dict, source: str = "") -> Case:
         if s not in raw:
             raise CaseError(s, None, f"section [{s}] is required", source)
     gear = _section("gear", SECTIONS["gear"], raw["gear"], None, source)
-    parts = {s: _section(s, cls, raw.get(s, {}), gear.m, source)
+    parts = {s: _section(s, cls, _merge_advanced(s, cls, raw.get(s, {}), advanced.get(s), source), gear.m, source)
              for s, cls in SECTIONS.items() if s != "gear" and (s in raw or s not in OPTIONAL_SECTIONS)}
     case = Case(name=name, description=desc, gear=gear, **parts)
     _check_cam_keys(raw.get("cam", {}), case.cam.shape, source)
@@ -98,6 +130,7 @@ def load_case_dict(raw: dict, source: str = "") -> Case:
     check_cs_outer(case, source)
     check_mesh_budget(case, source)
     check_torque(case, source)
+    object.__setattr__(case, "_raw", copy.deepcopy(raw))   # the file's own keys, for write.with_overrides
     return case
 
 

@@ -384,9 +384,29 @@ SECTIONS: dict[str, type] = {
     "fea": FEA,
     "optimise": Optimise,
 }
+# Solver and mesh-core knobs: set under [advanced.<section>] (``[advanced] fea.newton_rtol = 1e-9``); the
+# loader also accepts them in their own section. The resolved case holds them in their section
+# (case.fea.newton_rtol), so code and case hashes do not depend on where the file put them.
+ADVANCED: dict[str, tuple[str, ...]] = {
+    "conjugate": ("n_flank", "n_wg", "zone_tol_deg", "cover_tol_mm"),
+    "backlash": ("contact_tol_um", "interference_tol_um"),
+    "mesh": ("engagement_deg", "h_flank", "h_fillet", "h_tooth", "h_rim", "h_cs_max", "h_cam", "sag_um", "h_patch",
+             "patch_radius", "patch_gap_um", "h_tip", "tip_core_radius", "tip_core_gap_um", "h_flank_core",
+             "flank_core_radius", "flank_core_gap_um", "interference_tol_um", "min_angle_deg", "max_aspect"),
+    "fea": ("max_penetration_um", "pressure_rtol", "assembly_increments", "load_increments", "newton_rtol",
+            "newton_max_iter", "max_cutbacks", "penalty_factor", "insert_tol_um"),
+}
+
+
+def is_advanced(section: str, key: str) -> bool:
+    """Whether ``section.key`` is a solver or mesh-core knob of ``[advanced]``."""
+    return key in ADVANCED.get(section, ())
+
+
 OPTIONAL_SECTIONS = ("optimise",)   # absent from the resolved case (None) unless the file has them
 REQUIRED_SECTIONS = ("gear", "dca")
 TOP_LEVEL = ("name", "description")
+ADVANCED_SECTION = "advanced"
 
 
 def case_to_dict(case: Case) -> dict:

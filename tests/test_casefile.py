@@ -187,3 +187,73 @@ def test_design_without_conjugate_stops_the_conjugate_stage(tmp_path, capsys):
     assert "no usable conjugate" in err and "0 valid of" in err and "rho_a = 1000000.0" in err
     assert not (tmp_path / "res" / "dca160" / "precise" / "conjugate.json").exists()
     assert not (tmp_path / "res" / "dca160" / "precise" / "cs_conjugate.csv").exists()
+
+
+def test_key_reference_is_generated_from_the_schema():
+    """docs/case_keys.md is what casefile.keys generates (rewrite: python -m casefile keys > docs/case_keys.md)."""
+    from casefile.keys import reference
+
+    assert (ROOT / "docs" / "case_keys.md").read_text() == reference()
+
+
+def test_advanced_keys_are_schema_fields_and_not_designer_keys():
+    import dataclasses
+
+    from casefile.keys import counts
+    from casefile.schema import ADVANCED, SECTIONS
+
+    for sec, names in ADVANCED.items():
+        assert set(names) <= {f.name for f in dataclasses.fields(SECTIONS[sec])}, sec
+    assert counts()["designer"] == 37 and counts()["advanced"] == 35
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "cases").glob("*.toml")), ids=lambda p: p.stem)
+def test_written_case_loads_to_the_same_case(path):
+    """to_toml writes every key (advanced ones under [advanced]); reading it back gives the same hash."""
+    from casefile import to_toml
+
+    case = load_case(path)
+    again = load_case_dict(tomllib.loads(to_toml(case)))
+    assert case_hash(again) == case_hash(case)
+    assert "[advanced.fea]" in to_toml(case)
+
+
+def test_advanced_key_in_either_place_but_not_both():
+    a = variant(lambda d: d.update(advanced={"fea": {"newton_rtol": 1e-9}}))
+    b = variant(lambda d: d.update(fea={"newton_rtol": 1e-9}))
+    assert case_hash(load_case_dict(a)) == case_hash(load_case_dict(b))
+    both = variant(lambda d: d.update(fea={"newton_rtol": 1e-9}, advanced={"fea": {"newton_rtol": 1e-10}}))
+    with pytest.raises(CaseError, match="'fea.newton_rtol' = 1e-09: is given twice"):
+        load_case_dict(both)
+    user = variant(lambda d: d.update(advanced={"fea": {"torque": 5.0}}))
+    with pytest.raises(CaseError, match="'advanced.fea.torque' = 5.0: is a designer's key: set it in \\[fea\\]"):
+        load_case_dict(user)
+    sec = variant(lambda d: d.update(advanced={"gear": {"m": 1.0}}))
+    with pytest.raises(CaseError, match="'advanced.gear'.*unknown section of \\[advanced\\]"):
+        load_case_dict(sec)
+
+
+def test_with_overrides_reresolves_defaults_and_rechecks(case160):
+    from casefile import with_overrides
+
+    c = with_overrides(case160, {"gear.w0_star": 1.01, "fea.newton_rtol": 1e-9, "mesh.level": "coarse"})
+    assert (c.gear.w0_star, c.fea.newton_rtol, c.mesh.level) == (1.01, 1e-9, "coarse")
+    assert c.dca == case160.dca and case160.gear.w0_star == 1.0          # the original is unchanged
+    # a default written as a multiple of the module follows a new module, as in a study variant
+    m = with_overrides(case160, {"gear.m": 0.33, "mesh.cs_outer_radius": 40.0})
+    assert m.cs_profile.c_tip == pytest.approx(0.05 * 0.33)
+    with pytest.raises(CaseError, match="'fea.torque' = -1.0"):
+        with_overrides(case160, {"fea.torque": -1.0})
+    with pytest.raises(CaseError, match="'gears.m'"):
+        with_overrides(case160, {"gears.m": 1.0})
+
+
+def test_show_prints_every_default(capsys):
+    from casefile.__main__ import main
+
+    assert main(["show", str(ROOT / "cases" / "dca160.toml")]) == 0
+    out = tomllib.loads(capsys.readouterr().out)
+    assert out["fea"]["torque"] == 20.0 and out["advanced"]["fea"]["newton_rtol"] == 1e-8
+    assert out["cs_profile"]["c_tip"] == pytest.approx(0.05 * 0.3175)
+    assert main(["methods", str(ROOT / "cases" / "dca160.toml")]) == 0
+    assert capsys.readouterr().out.split() == ["precise", "approximate"]

@@ -1,0 +1,89 @@
+"""A resolved case back to a case file, and a case with some keys changed.
+
+The layout is the one users write: the designer's keys in their sections, the solver and mesh-core
+knobs under ``[advanced.<section>]`` (``schema.ADVANCED``), every default filled in. Loading the
+written file gives the same case (the same :func:`casefile.case_hash`).
+"""
+from __future__ import annotations
+
+import copy
+import dataclasses
+from typing import Any
+
+from .load import _CAM_SHAPE_KEYS
+from .schema import ADVANCED_SECTION, SECTIONS, Case, CaseError, is_advanced
+
+
+def _plain(v: Any) -> Any:
+    if isinstance(v, tuple):
+        return [_plain(x) for x in v]
+    return v
+
+
+def case_to_raw(case: Case) -> dict:
+    """The case file (as a dict) of a resolved case: every key, advanced ones under ``[advanced]``."""
+    raw: dict = {"name": case.name}
+    if case.description:
+        raw["description"] = case.description
+    adv: dict = {}
+    for sec in SECTIONS:
+        part = getattr(case, sec)
+        if part is None:          # an absent optional section ([optimise])
+            continue
+        for f in dataclasses.fields(part):
+            if sec == "cam" and _CAM_SHAPE_KEYS.get(f.name, part.shape) != part.shape:
+                continue          # a key only another cam shape reads
+            target = adv.setdefault(sec, {}) if is_advanced(sec, f.name) else raw.setdefault(sec, {})
+            target[f.name] = _plain(getattr(part, f.name))
+    if adv:
+        raw[ADVANCED_SECTION] = adv
+    return raw
+
+
+def to_toml(case: Case) -> str:
+    """The resolved case as TOML text (every default written out)."""
+    import tomli_w
+
+    return tomli_w.dumps(case_to_raw(case))
+
+
+def _set(raw: dict, dotted: str, value: Any) -> None:
+    parts = dotted.split(".")
+    if len(parts) == 1:
+        if parts[0] not in ("name", "description"):
+            raise CaseError(dotted, value, "an override names a key as 'section.key' (or 'name', 'description')")
+        raw[parts[0]] = value
+        return
+    if len(parts) != 2 or parts[0] not in SECTIONS:
+        raise CaseError(dotted, value, "an override names a key as 'section.key' with section one of "
+                        + ", ".join(SECTIONS))
+    sec, key = parts
+    for table in (raw.get(sec), raw.get(ADVANCED_SECTION, {}).get(sec)):   # drop it wherever the file had it
+        if isinstance(table, dict):
+            table.pop(key, None)
+    if is_advanced(sec, key):
+        raw.setdefault(ADVANCED_SECTION, {}).setdefault(sec, {})[key] = value
+    else:
+        raw.setdefault(sec, {})[key] = value
+
+
+def with_overrides(case: Case, overrides: dict[str, Any]) -> Case:
+    """A new validated case: ``case`` with the dotted keys of ``overrides`` changed.
+
+    >>> from casefile import load_case, with_overrides
+    >>> c = with_overrides(load_case("cases/dca160.toml"), {"gear.w0_star": 1.01, "mesh.level": "coarse"})
+    >>> c.gear.w0_star, c.mesh.level
+    (1.01, 'coarse')
+
+    Keys are named by section whatever their place in the file (``"fea.newton_rtol"`` for an
+    ``[advanced]`` knob). For a case read from a file the overrides are applied to that file's
+    keys, so a default the file left out is resolved again (``cs_profile.c_tip = 0.05·m`` follows
+    a new ``gear.m``), exactly as a study variant; for a case built in code they apply to its
+    resolved values. Every rule of the loader is checked again (:class:`CaseError` on a bad value).
+    """
+    from .load import load_case_dict
+
+    raw = copy.deepcopy(getattr(case, "_raw", None) or case_to_raw(case))
+    for k, v in overrides.items():
+        _set(raw, k, _plain(v))
+    return load_case_dict(raw, source=f"{case.name} with {overrides}")
