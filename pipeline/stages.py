@@ -59,7 +59,8 @@ def run_stage(st: Stage, case_path: str | Path, out_root: str | Path, quiet: boo
                                    else st.module).main
     buf = io.StringIO()
     t0 = time.perf_counter()
-    with contextlib.redirect_stdout(buf) if quiet else contextlib.nullcontext():
+    with (contextlib.redirect_stdout(buf) if quiet else contextlib.nullcontext()), \
+            (contextlib.redirect_stderr(buf) if quiet else contextlib.nullcontext()):
         try:
             code = main([str(case_path), "--out", str(out_root)])
         except SystemExit as exc:  # argparse or a CLI that exits

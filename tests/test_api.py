@@ -1,0 +1,61 @@
+"""The Python API (pipeline.api, casefile.with_overrides) and the example script that uses it."""
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from casefile import CaseError, load_case, with_overrides
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_example_script_runs(tmp_path):
+    """examples/w0_from_python.py as a user runs it; its w0* = 1 row is dca160's precise design, whose
+    zones the conjugate tests pin (docs/validation.md: [2.8867, 10.9253] ∪ [16.0814, 46.7014])."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    p = subprocess.run([sys.executable, str(ROOT / "examples" / "w0_from_python.py"), str(tmp_path)],
+                       capture_output=True, text=True, env=env, timeout=600)
+    assert p.returncode == 0, p.stderr
+    lines = p.stdout.splitlines()
+    assert lines[1].split()[:3] == ["1.000", "[2.887,", "10.925]"], p.stdout
+    assert lines[2].startswith(" 1.005"), p.stdout
+    for name in ("example_w0_1", "example_w0_1p005"):
+        d = tmp_path / name
+        assert (d / "case.toml").is_file()
+        assert {f.name for f in (d / "precise").iterdir()} >= {"conjugate.json", "cs_profile.json", "backlash.json"}
+        assert not (d / "approximate").exists()     # conjugate.methods = ["precise"]
+
+
+def test_run_returns_the_stage_summaries(tmp_path):
+    from pipeline import api
+
+    case = with_overrides(load_case(ROOT / "cases" / "dca160.toml"), {"conjugate.methods": ["precise"]})
+    r = api.run(case, stages=["conjugate"], out=tmp_path)
+    assert list(r.seconds) == ["conjugate"] and r.root == tmp_path / "dca160"
+    zones = [z["phi1_deg"] for z in r.summaries["conjugate"]["precise"]["zones"] if z["flank"] == "right"]
+    assert zones[0] == pytest.approx([2.8867, 10.9253], abs=1e-4)
+    # the case file written for the stages is the case itself
+    assert load_case(r.root / "case.toml").gear == case.gear
+
+
+def test_run_refuses_a_bad_case_before_any_stage(tmp_path):
+    from pipeline import api
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text((ROOT / "cases" / "dca160.toml").read_text().replace("zc = 162", "zc = 161"))
+    with pytest.raises(CaseError, match="'gear.zc' = 161"):
+        api.run(bad, out=tmp_path / "res")
+    assert not (tmp_path / "res").exists()
+
+
+def test_a_failing_stage_raises_with_its_message(tmp_path):
+    from pipeline import api
+    from pipeline.stages import StageFailed
+
+    case = with_overrides(load_case(ROOT / "cases" / "dca160.toml"),
+                          {"dca.rho_a": 1e6, "conjugate.methods": ["precise"]})
+    with pytest.raises(StageFailed, match="no usable conjugate") as ei:
+        api.run(case, stages=["profile"], out=tmp_path)
+    assert ei.value.stage == "conjugate" and ei.value.code == 2
