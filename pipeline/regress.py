@@ -33,11 +33,11 @@ from pathlib import Path
 from casefile.output import write_json
 
 from .metrics import design_metrics
-from .stages import run_stages
+from .stages import NAMES, run_stages
 
 ROOT = Path(__file__).resolve().parent.parent
 GOLDEN = ROOT / "tests" / "regression" / "dca160_coarse.json"
-STAGES = ("conjugate", "profile", "backlash", "mesh", "fea")
+STAGES = NAMES   # every stage (pipeline/stages.py)
 
 # residual-like quantities are checked against their bound, not their value
 RESIDUALS = {"torque_balance_rel": 1e-3, "max_penetration_um": 0.05}

@@ -1,8 +1,12 @@
-"""The stages of the pipeline, in order, and how to run them in-process.
+"""The stages of the pipeline, in order: the one definition of the stage graph.
 
 Each stage is the same command line the Makefile runs (``python -m <module>
 CASE --out ROOT``); running them through :func:`run_stages` in a worker process
-gives a study variant exactly the code path of ``make case=…``.
+gives a study variant exactly the code path of ``make case=…``. The Makefile's stage
+rules (``stages.mk``) are generated from :data:`STAGES` and :data:`COMPARE` by
+``python -m pipeline.stages makefile > stages.mk``, each stage's prerequisites being the
+repository modules its command imports (found by reading their imports);
+``tests/test_stages.py`` checks that ``stages.mk`` is current.
 """
 from __future__ import annotations
 
@@ -16,21 +20,33 @@ from pathlib import Path
 
 @dataclass(frozen=True)
 class Stage:
-    """A pipeline stage: its name, the module whose ``main(argv)`` runs it, what it writes."""
+    """A pipeline stage: its name, the module whose ``main(argv)`` runs it, what it writes, the
+    stages whose outputs it reads, and whether ``make`` runs it once per design in parallel."""
 
     name: str
     module: str
     outputs: tuple[str, ...]      # per method, relative to results/<case>/<method>/
+    needs: tuple[str, ...] = ()
+    per_method: bool = False      # make: one process per design (``--method M``), one core each
+    doc: str = ""
 
 
 STAGES: tuple[Stage, ...] = (
-    Stage("conjugate", "conjugate", ("conjugate.json", "cs_conjugate.csv", "fs_flank.csv")),
-    Stage("profile", "conjugate.cs_profile", ("cs_profile.json", "cs_profile.csv")),
-    Stage("backlash", "conjugate.backlash_stage", ("backlash.json",)),
-    Stage("mesh", "meshing", ("mesh/model.msh", "mesh/quality.json")),
-    Stage("fea", "fem", ("fea/summary.json",)),
+    Stage("conjugate", "conjugate", ("conjugate.json", "cs_conjugate.csv", "fs_flank.csv"),
+          doc="conjugate zones and CS points of both methods"),
+    Stage("profile", "conjugate.cs_profile", ("cs_profile.json", "cs_profile.csv"), ("conjugate",),
+          doc="CS arc fit, tooth space, DXF"),
+    Stage("backlash", "conjugate.backlash_stage", ("backlash.json",), ("profile",),
+          doc="no-load backlash through the WG cycle"),
+    Stage("mesh", "meshing", ("mesh/model.msh", "mesh/quality.json"), ("profile",),
+          doc="gmsh meshes of FS, CS, cam"),
+    Stage("fea", "fem", ("fea/summary.json",), ("mesh",), per_method=True,
+          doc="contact FEA, the designs in parallel"),
 )
 NAMES = tuple(s.name for s in STAGES)
+# the case-level comparison of the designs, after every stage it reads (make only; a study reads the
+# per-design summaries itself)
+COMPARE = Stage("compare", "pipeline.compare", ("comparison.json",), ("conjugate", "backlash", "fea"))
 
 
 class StageFailed(RuntimeError):
@@ -84,3 +100,110 @@ def outputs_present(results: Path, case_name: str, methods, stages=None) -> bool
     """Whether every output of the selected stages exists for every method."""
     return all((Path(results) / case_name / m / f).is_file()
                for st in select(stages) for m in methods for f in st.outputs)
+
+
+# ---------------------------------------------------------------- the Makefile's stage rules
+ROOT = Path(__file__).resolve().parent.parent
+PACKAGES = ("casefile", "conjugate", "meshing", "fem", "pipeline")
+
+
+def _module_file(name: str) -> Path | None:
+    base = ROOT.joinpath(*name.split("."))
+    for f in (base.with_suffix(".py"), base / "__init__.py"):
+        if f.is_file():
+            return f
+    return None
+
+
+def _imports(path: Path, name: str) -> set[str]:
+    """Repository modules that ``path`` (module ``name``) imports anywhere in its body."""
+    import ast
+
+    pkg = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            mods = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                parts = pkg.split(".")[: len(pkg.split(".")) - node.level + 1]
+                base = ".".join(p for p in parts + ([base] if base else []) if p)
+            mods = [base] + [f"{base}.{a.name}" for a in node.names]
+        else:
+            continue
+        for m in mods:
+            if m.split(".")[0] in PACKAGES and _module_file(m) is not None:
+                out.add(m)
+    return out
+
+
+def sources(module: str) -> list[str]:
+    """Repository files (relative paths, sorted) that running ``python -m module`` can import."""
+    entry = ROOT.joinpath(*module.split("."))
+    start, name = (entry / "__main__.py", module + ".__main__") if entry.is_dir() else (entry.with_suffix(".py"), module)
+    todo, seen, files = [(start, name)], set(), set()
+    while todo:
+        path, name = todo.pop()
+        if path in seen:
+            continue
+        seen.add(path)
+        files.add(path)
+        parts = name.split(".")
+        for i in range(1, len(parts)):        # a package's __init__ runs on import
+            init = ROOT.joinpath(*parts[:i], "__init__.py")
+            if init.is_file() and init not in seen:
+                todo.append((init, ".".join(parts[:i])))
+        for m in _imports(path, name):
+            todo.append((_module_file(m), m))
+    return sorted(str(f.relative_to(ROOT)) for f in files)
+
+
+def _stamp(name: str) -> str:
+    return f"$(RES)/{name}.stamp"
+
+
+def makefile() -> str:
+    """The text of ``stages.mk``: one rule per stage and the comparison."""
+    out = ["# Stage rules of the Makefile, generated from pipeline/stages.py:",
+           "#   python -m pipeline.stages makefile > stages.mk",
+           "# (tests/test_stages.py checks that this file is current). Needs RES, CASEFILE, PY, STAMP.", ""]
+    for st in (*STAGES, COMPARE):
+        var = st.name.upper() + "_SRC"
+        out.append(f"{var} := " + " \\\n\t".join(sources(st.module)))
+        target = "$(RES)/comparison.json" if st is COMPARE else _stamp(st.name)
+        prereq = " ".join(_stamp(n) for n in st.needs)
+        extra = " $(wildcard $(RES)/*/cs_profile.json)" if "profile" in st.needs else ""
+        out.append(f"{target}: {prereq}{' ' if prereq else ''}$(CASEFILE) $({var}){extra} | $(STAMP)")
+        cmd = f"$(PY) -m {st.module} $(CASEFILE) --out results"
+        if st.per_method:    # the designs are independent: one process per design, in parallel
+            out += ["\t@ms=$$($(PY) -m casefile methods $(CASEFILE)) || exit 2; pids=\"\"; for m in $$ms; do \\",
+                    f"\t  {cmd} --method $$m & pids=\"$$pids $$!\"; done; \\",
+                    "\t  st=0; for p in $$pids; do wait $$p || st=1; done; exit $$st",
+                    "\t@touch $@"]
+        elif st is COMPARE:
+            out += [f"\t{cmd} > /dev/null", "\t@echo \"[compare] $(RES)/comparison.md\""]
+        else:
+            out += [f"\t{cmd}", "\t@touch $@"]
+        if st is not COMPARE:
+            out += [f".PHONY: {st.name}", f"{st.name}: $(STAMP) {target}   # {st.doc}"]
+        out.append("")
+    return "\n".join(out)
+
+
+def main(argv=None) -> int:
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="python -m pipeline.stages")
+    ap.add_argument("what", choices=("makefile", "list"))
+    args = ap.parse_args(argv)
+    if args.what == "makefile":
+        print(makefile(), end="")
+    else:
+        for st in STAGES:
+            print(f"{st.name:10s} python -m {st.module:26s} {st.doc}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

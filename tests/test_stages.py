@@ -1,0 +1,44 @@
+"""The stage graph (pipeline/stages.py) and the Makefile rules generated from it."""
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from pipeline import stages
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_each_stage_depends_on_what_its_command_imports():
+    """The FEA imports meshing (fem reads the mesh stage's geometry), so the FEA rule lists meshing's
+    sources; every stage lists its own entry module; the import scan follows lazy imports too
+    (conjugate/__main__.py imports the solver inside main)."""
+    fea = stages.sources("fem")
+    assert "fem/__main__.py" in fea and any(f.startswith("meshing/") for f in fea)
+    conj = stages.sources("conjugate")
+    assert "conjugate/solver.py" in conj and "casefile/load.py" in conj
+    assert not any(f.startswith(("meshing/", "fem/")) for f in conj)
+    for st in stages.STAGES:
+        entry = st.module.replace(".", "/")
+        assert any(f in (entry + ".py", entry + "/__main__.py") for f in stages.sources(st.module)), st.name
+
+
+def test_generated_rules_follow_the_graph():
+    mk = stages.makefile()
+    for st in stages.STAGES:
+        assert f"$(RES)/{st.name}.stamp: " + " ".join(f"$(RES)/{n}.stamp" for n in st.needs) in mk
+    # the FEA runs the case's own designs, one process each
+    assert "$(PY) -m casefile methods $(CASEFILE)" in mk and "--method $$m &" in mk
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="no make")
+def test_make_dry_run_runs_the_stages_in_order(tmp_path):
+    """``make -n`` (nothing runs; make only regenerates .stages.mk) lists the stage commands in order."""
+    p = subprocess.run(["make", "-n", "-C", str(ROOT), "case=dca160", f"RES={tmp_path}/dca160"],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    order = [line.split(" -m ")[1].split()[0] for line in p.stdout.splitlines()
+             if " -m " in line and "--out results" in line]
+    assert order == ["conjugate", "conjugate.cs_profile", "conjugate.backlash_stage", "meshing", "fem",
+                     "pipeline.compare", "pipeline.summary"], p.stdout
