@@ -6,8 +6,16 @@
 160
 
 Every key is checked (unknown, missing, wrong type, range, the geometric rules
-of ``spec/dca_profile.md``) before any computation; the first violation raises
-:class:`CaseError` naming the key, its value and the rule it breaks.
+of ``spec/dca_profile.md``, the cam, the fillets, the mesh budget, the torque bound)
+before any computation; the first violation raises :class:`CaseError` naming the
+key, its value and the rule it breaks. The geometric rules use the tooth and cam
+geometry of ``conjugate`` (``dca``, ``manufacture``, ``neutral``), which imports
+nothing of ``casefile``: the stages depend on the case, the case checks depend on
+the geometry, never the other way.
+
+>>> from casefile import with_overrides, to_toml
+>>> with_overrides(case, {"gear.w0_star": 1.01}).gear.w0_star
+1.01
 """
 from .schema import (
     Backlash,

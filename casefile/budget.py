@@ -32,7 +32,7 @@ def _engaged_teeth(z: int, engagement_deg: float) -> float:
 
 def mesh_lower_bounds(case: Case) -> dict[str, float]:
     """Per explicit (non-zero) size key of ``[mesh]``: the triangles it forces alone (a lower bound)."""
-    from conjugate.dca import DCAFlank   # local import: the conjugate package imports casefile
+    from conjugate.dca import DCAFlank   # the tooth geometry (imports no casefile module)
 
     mk, g = case.mesh, case.gear
     fl = DCAFlank.from_case(case)

@@ -159,7 +159,7 @@ def load_case(path: str | Path) -> Case:
 
 def check_geometry(case: Case, source: str = "") -> None:
     """The physical and geometric rules of ``spec/dca_profile.md``."""
-    from conjugate.dca import DCAFlank  # local import: conjugate imports casefile
+    from conjugate.dca import DCAFlank  # the tooth geometry (imports no casefile module)
 
     g = case.gear
     if g.zc <= g.zf:
@@ -172,7 +172,9 @@ def check_geometry(case: Case, source: str = "") -> None:
     if g.w0_star * g.m >= 0.2 * case.r_m:
         raise CaseError("gear.w0_star", g.w0_star,
                         "w0*·m must be below 0.2·r_m (the ellipse model is for small deformation)", source)
-    DCAFlank.from_case(case).check(source)
+    bad = DCAFlank.from_case(case).violation()
+    if bad:
+        raise CaseError(*bad, source)
     check_cam(case, source)
 
 
@@ -210,7 +212,7 @@ def check_blank(case: Case, source: str = "") -> None:
     clear of the next tooth's fillet (root land > 0). Tip round (if > 0): smaller than ρa,
     tangent to the convex arc above A and to the tip circle, leaving a tip flat between the two.
     """
-    from conjugate.manufacture import ToothBlank  # local import: conjugate imports casefile
+    from conjugate.manufacture import ToothBlank  # the tooth geometry (imports no casefile module)
 
     tb = ToothBlank.from_case(case)
     fl, rf, rt = tb.flank, case.dca.root_fillet, case.dca.tip_round
@@ -247,7 +249,7 @@ def check_blank(case: Case, source: str = "") -> None:
 def check_cs_outer(case: Case, source: str = "") -> None:
     """The CS outer circle lies at least 4·t beyond the tooth-space bottom circle a + y_tip + c_tip
     (the rule ``meshing.cs_geometry`` applies to the built ring)."""
-    from conjugate.dca import DCAFlank  # local import: conjugate imports casefile
+    from conjugate.dca import DCAFlank  # the tooth geometry (imports no casefile module)
 
     r_bottom = case.neutral.major_radius + DCAFlank.from_case(case).y_tip + case.cs_profile.c_tip
     need = r_bottom + 4 * case.gear.t

@@ -368,7 +368,7 @@ class Case:
     @cached_property
     def neutral(self):
         """The neutral curve of the cam (``conjugate.neutral``), computed once per case object."""
-        from conjugate.neutral import from_case  # local import: conjugate imports casefile
+        from conjugate.neutral import from_case  # the cam geometry (imports no casefile module)
 
         return from_case(self)
 

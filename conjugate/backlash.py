@@ -25,7 +25,7 @@ from .curves import Piece
 from .dca import DCAFlank
 from .distance import Chain, chain_gap
 from .neutral import NeutralCurve as Ellipse  # any neutral curve (the name is historical)
-from .toothspace import reversed_piece
+from .plane import reversed_piece
 
 
 # ---------------------------------------------------------------------------- FS tooth chain

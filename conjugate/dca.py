@@ -36,8 +36,8 @@ class DCAFlank:
     hlf: float
     rho_a: float
     rho_f: float
-    pitch_half_angle: float = math.pi / 160   # π/zf, for the root overlap check (rad)
-    y_neutral_radius: float = 0.0            # r_m, for the root overlap check (mm)
+    pitch_half_angle: float   # π/zf, for the root overlap check (rad)
+    y_neutral_radius: float   # r_m, for the root overlap check (mm)
 
     # ------------------------------------------------------------ construction
     @classmethod
@@ -118,35 +118,34 @@ class DCAFlank:
         )
 
     # ------------------------------------------------------------ checks
-    def check(self, source: str = "") -> None:
-        """Raise CaseError if the tooth is not a valid DCA tooth (dca_profile.md)."""
-        from casefile.schema import CaseError
-
+    def violation(self) -> tuple[str, float, str] | None:
+        """The first rule of ``spec/dca_profile.md`` the tooth breaks, as (case key, its value, rule),
+        or None for a valid DCA tooth (the loader turns it into a ``casefile.CaseError``)."""
         ya, yf = self.A[1], self.F[1]
         if ya >= self.y_tip:
-            raise CaseError("dca.hla", self.hla, f"tangent point A (y = {ya:.4f} mm) must lie below the "
-                            f"tip line y_tip = {self.y_tip:.4f} mm", source)
+            return ("dca.hla", self.hla, f"tangent point A (y = {ya:.4f} mm) must lie below the "
+                    f"tip line y_tip = {self.y_tip:.4f} mm")
         if yf <= self.y_root:
-            raise CaseError("dca.hlf", self.hlf, f"tangent point F (y = {yf:.4f} mm) must lie above the "
-                            f"root line y_root = {self.y_root:.4f} mm", source)
+            return ("dca.hlf", self.hlf, f"tangent point F (y = {yf:.4f} mm) must lie above the "
+                    f"root line y_root = {self.y_root:.4f} mm")
         if self.y_tip - self.Ca[1] > self.rho_a:
-            raise CaseError("dca.rho_a", self.rho_a, "the convex arc must reach the tip line "
-                            f"(needs rho_a >= {self.y_tip - self.Ca[1]:.4f} mm)", source)
+            return ("dca.rho_a", self.rho_a, "the convex arc must reach the tip line "
+                    f"(needs rho_a >= {self.y_tip - self.Ca[1]:.4f} mm)")
         if self.Cf[1] - self.y_root > self.rho_f:
-            raise CaseError("dca.rho_f", self.rho_f, "the concave arc must reach the root line "
-                            f"(needs rho_f >= {self.Cf[1] - self.y_root:.4f} mm)", source)
+            return ("dca.rho_f", self.rho_f, "the concave arc must reach the root line "
+                    f"(needs rho_f >= {self.Cf[1] - self.y_root:.4f} mm)")
         x_tip = self.Ca[0] + self.rho_a * math.cos(self.theta_tip)
         if x_tip <= 0:
-            raise CaseError("dca.sp", self.sp, f"the tooth must have positive thickness at the tip "
-                            f"(half-width there is {x_tip:.4f} mm)", source)
+            return ("dca.sp", self.sp, f"the tooth must have positive thickness at the tip "
+                    f"(half-width there is {x_tip:.4f} mm)")
         if self.theta_tip > math.pi / 2 - 1e-9 or self.theta_root > math.pi / 2 - 1e-9:
-            raise CaseError("dca.delta", math.degrees(self.delta),
-                            "the flank must be single-valued in y (no overhang)", source)
+            return ("dca.delta", math.degrees(self.delta), "the flank must be single-valued in y (no overhang)")
         x_root = self.Cf[0] - self.rho_f * math.cos(self.theta_root)
         gap = 2 * self.pitch_half_angle * (self.y_neutral_radius + self.y_root)
-        if self.y_neutral_radius > 0 and 2 * x_root >= gap:
-            raise CaseError("dca.sp", self.sp, f"adjacent teeth overlap at the root circle: tooth width "
-                            f"{2 * x_root:.4f} mm >= pitch there {gap:.4f} mm", source)
+        if 2 * x_root >= gap:
+            return ("dca.sp", self.sp, f"adjacent teeth overlap at the root circle: tooth width "
+                    f"{2 * x_root:.4f} mm >= pitch there {gap:.4f} mm")
+        return None
 
     # ------------------------------------------------------------ evaluation
     def segment(self, u: np.ndarray) -> np.ndarray:

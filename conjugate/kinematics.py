@@ -26,6 +26,7 @@ import numpy as np
 
 from .neutral import Ellipse, NeutralCurve
 from .neutral import from_case as curve_from_case
+from .plane import _vec, rotate, rotate_t  # noqa: F401 (rotate, rotate_t: re-exported for the callers)
 
 __all__ = ["Ellipse", "Kinematics", "Motion", "rotate", "rotate_t"]
 
@@ -52,13 +53,6 @@ class Motion:
     p1: np.ndarray
     p2: np.ndarray
     r: np.ndarray
-
-def _vec(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """(..., 2) array from two components (cheaper than np.stack for small arrays)."""
-    out = np.empty(np.shape(x) + (2,))
-    out[..., 0], out[..., 1] = x, y
-    return out
-
 
 def _pose(x, phi1, phi2, gamma, g1, g2, mu, m1, m2, r, r1, r2) -> Motion:
     """Assemble β, p and their derivatives from γ, μ, r and theirs."""
@@ -201,15 +195,3 @@ class Kinematics:
         g2 = -w1 / rm
         mu, m1, m2 = -w1 / rm, -w2 / rm, -w3 / rm
         return _pose(phi, psi, phi2, gamma, g1, g2, mu, m1, m2, rm + w, w1, w2)
-
-
-def rotate(beta: np.ndarray, xy: np.ndarray) -> np.ndarray:
-    """R(β)·xy with R(θ) = [[cos θ, sin θ], [−sin θ, cos θ]]; broadcasts over leading axes."""
-    c, s = np.cos(beta), np.sin(beta)
-    return _vec(c * xy[..., 0] + s * xy[..., 1], -s * xy[..., 0] + c * xy[..., 1])
-
-
-def rotate_t(beta: np.ndarray, xy: np.ndarray) -> np.ndarray:
-    """R(β)ᵀ·xy (the inverse rotation)."""
-    c, s = np.cos(beta), np.sin(beta)
-    return _vec(c * xy[..., 0] - s * xy[..., 1], s * xy[..., 0] + c * xy[..., 1])

@@ -26,6 +26,7 @@ import numpy as np
 
 from .arcfit import FlankFit
 from .curves import Arc, Line, Piece
+from .plane import fillet_between, reversed_piece
 
 PIECE_NAMES_RIGHT = ("bottom_fillet", "concave", "line", "convex", "tip_fillet", "tip")
 
@@ -46,12 +47,6 @@ def short_arc(center, radius, p_from, p_to) -> Arc:
     return Arc((float(c[0]), float(c[1])), float(radius), a0, a1)
 
 
-def reversed_piece(pc: Piece) -> Piece:
-    if isinstance(pc, Line):
-        return Line(pc.p1, pc.p0)
-    return Arc(pc.center, pc.radius, pc.theta1, pc.theta0)
-
-
 def tangent_at(pc: Piece, end: int) -> np.ndarray:
     """Unit tangent in the piece's running direction at its start (end=0) or end (end=1)."""
     if isinstance(pc, Line):
@@ -62,37 +57,20 @@ def tangent_at(pc: Piece, end: int) -> np.ndarray:
     return s * np.array([-math.sin(th), math.cos(th)])
 
 
-def circle_intersections(c1, r1, c2, r2) -> np.ndarray:
-    """The two intersection points (2, 2) of circles (c1, r1) and (c2, r2); ValueError if none."""
-    c1, c2 = np.asarray(c1, float), np.asarray(c2, float)
-    d = np.linalg.norm(c2 - c1)
-    if d == 0 or d > r1 + r2 or d < abs(r1 - r2):
-        raise ValueError("circles do not intersect")
-    a = (r1**2 - r2**2 + d**2) / (2 * d)
-    h = math.sqrt(max(r1**2 - a**2, 0.0))
-    e = (c2 - c1) / d
-    m = c1 + a * e
-    perp = np.array([-e[1], e[0]])
-    return np.stack([m + h * perp, m - h * perp])
-
-
 def _fillet(C_flank, rho, R, f, inside_space: bool, near) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Fillet of radius f tangent to the flank circle (C_flank, rho) and the circle (O, R).
 
     inside_space: True for the bottom fillet (centre in the tooth space, internally tangent to
     both circles), False for the tip fillet (centre in the material: internally tangent to the
     convex flank circle, externally to the tip circle). Returns (centre, point on the flank
-    circle, point on the (O, R) circle); of the two solutions the one whose flank point lies
-    nearest (in angle about C_flank) to ``near`` is taken.
+    circle, point on the (O, R) circle); of the two solutions the one whose centre lies nearest
+    ``near`` (a point on the flank circle) is taken. ValueError if there is none.
     """
-    RR = R - f if inside_space else R + f
-    cands = circle_intersections((0.0, 0.0), RR, C_flank, rho - f)
-    a_near = _ang(np.asarray(near) - C_flank)
-    best = min(cands, key=lambda F: abs(float(_wrap(_ang(F - C_flank) - a_near))))
-    u = (best - C_flank) / np.linalg.norm(best - C_flank)
-    on_flank = C_flank + rho * u
-    on_circle = R * best / np.linalg.norm(best)
-    return best, on_flank, on_circle
+    sol = fillet_between((0.0, 0.0), R, -1 if inside_space else 1, C_flank, rho, -1, f, near)
+    if sol is None:
+        raise ValueError("no fillet circle of this radius")
+    centre, on_circle, on_flank = sol
+    return centre, on_flank, on_circle
 
 
 def _tip_end_margin(fit: FlankFit, zc: int, R: float, f: float) -> float:

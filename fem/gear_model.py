@@ -70,6 +70,7 @@ class GearFEA:
     theta_col: int | None
     timings: dict
     excluded_at_insertion: int = 0
+    mesh_path: Path | None = None   # its teeth.json (beside it) carries the FS tip points
 
     # ---------------------------------------------------------------- construction
     @classmethod
@@ -109,7 +110,7 @@ class GearFEA:
                      q_springs={th: 1e3 * k_scale},
                      label=f"{case.name}/{Path(mesh_path).parent.parent.name}")
         timings = {"load_mesh_s": t1 - t0, "stiffness_s": t2 - t1, "setup_s": time.perf_counter() - t2}
-        return cls(case, model, mats, pr, cam, fl, th, timings)
+        return cls(case, model, mats, pr, cam, fl, th, timings, mesh_path=Path(mesh_path))
 
     # ---------------------------------------------------------------- steps
     def _cam_at(self, lam: float) -> None:
@@ -271,16 +272,19 @@ class GearFEA:
 
     def _tip_zones(self, st, Fq: np.ndarray, ft: np.ndarray, force: np.ndarray) -> dict:
         """The part of each pair's contact at the FS tip, and whether the mesh resolves it
-        (:func:`fem.tips.tip_zones`); the tip points are where the convex arc meets the tip round
-        (:func:`meshing.patches.tip_points_s1`), turned to each tooth."""
-        from meshing.chain import rot
-        from meshing.fs_geometry import fs_tooth
-        from meshing.patches import tip_points_s1
+        (:func:`fem.tips.tip_zones`); the tip points are where the convex arc meets the tip round,
+        written by the mesh stage to ``teeth.json`` (``fs.tip_points_s1_mm``), turned to each tooth."""
+        import json
+
+        from conjugate.plane import rot
 
         case = self.case
         zf = case.gear.zf
-        fs = fs_tooth(case)
-        q = tip_points_s1(fs) + [0.0, fs.r_m]
+        side = self.mesh_path.parent / "teeth.json"
+        fs_info = json.loads(side.read_text())["fs"] if side.is_file() else {}
+        if "tip_points_s1_mm" not in fs_info:
+            raise FileNotFoundError(f"{side}: no FS tip points (a mesh from older code: rerun the mesh stage)")
+        q = np.asarray(fs_info["tip_points_s1_mm"], float) + [0.0, case.r_m]
         tips = np.stack([rot(2 * math.pi * k / zf, q) for k in range(zf)])    # (zf, 2 sides, 2)
         zone = case.mesh.tip_core_radius if case.mesh.tip_core_radius > 0 else case.mesh.patch_radius
         return tip_zones(self.flanks.slave.X[:, 2], self.flanks.slave.length, st.p.max(axis=1) > 0,

@@ -25,7 +25,7 @@ from .fs_geometry import FSTooth, fs_tooth
 from .interference import assembly_poses, check_interference
 from .loader import load
 from .model import build_and_mesh
-from .patches import tip_contact_patches
+from .patches import tip_contact_patches, tip_points_s1
 from .sizes import MeshSizes, sizes_for
 
 
@@ -133,8 +133,9 @@ def mesh_design(case: Case, tooth_space, out_dir: str | Path, method: str = "", 
             raise MeshQualityError("mesh quality check failed (" + (method or "design") + ", level "
                                    + sizes.level + "): " + "; ".join(bad))
     t3 = time.perf_counter()
-    write_json(out_dir / "teeth.json", _teeth_json(case, fs_ring, built.fs_curves, cs_ring, built.cs_curves,
-                                                   engaged, built))
+    teeth = _teeth_json(case, fs_ring, built.fs_curves, cs_ring, built.cs_curves, engaged, built)
+    teeth["fs"]["tip_points_s1_mm"] = tip_points_s1(fs).tolist()   # right, left tip points (the FEA's tip zones)
+    write_json(out_dir / "teeth.json", teeth)
     if pictures:
         from .plots import assembly_png, closeup_png
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from conjugate.curves import Arc, Line
+from conjugate.plane import circle_intersections, fillet_between, reversed_piece, rot  # noqa: F401 (re-exported)
 
 Piece = Line | Arc
 
@@ -31,25 +32,12 @@ class Labelled:
     tooth: int
 
 
-def rot(theta: float, xy) -> np.ndarray:
-    """R(θ)·xy with R(θ) = [[cos θ, sin θ], [−sin θ, cos θ]] (turns +Y towards +X by θ)."""
-    xy = np.asarray(xy, dtype=float)
-    c, s = math.cos(theta), math.sin(theta)
-    return np.stack([c * xy[..., 0] + s * xy[..., 1], -s * xy[..., 0] + c * xy[..., 1]], -1)
-
-
 def rotate_piece(pc: Piece, theta: float) -> Piece:
     """The piece turned by R(θ) about the origin (arc angles shift by −θ)."""
     if isinstance(pc, Line):
         return Line(tuple(rot(theta, pc.p0)), tuple(rot(theta, pc.p1)))
     c = rot(theta, pc.center)
     return Arc((float(c[0]), float(c[1])), pc.radius, pc.theta0 - theta, pc.theta1 - theta)
-
-
-def reverse_piece(pc: Piece) -> Piece:
-    if isinstance(pc, Line):
-        return Line(pc.p1, pc.p0)
-    return Arc(pc.center, pc.radius, pc.theta1, pc.theta0)
 
 
 def mirror_piece(pc: Piece) -> Piece:
@@ -149,42 +137,9 @@ def check_closed(pieces, tol: float, what: str) -> None:
                              f"{(i + 1) % n} (must meet within {tol:g} mm)")
 
 
-def circle_intersections(c0, r0: float, c1, r1: float) -> np.ndarray:
-    """The (0, 1 or 2) intersection points of two circles, shape (k, 2)."""
-    c0, c1 = np.asarray(c0, float), np.asarray(c1, float)
-    d = float(np.linalg.norm(c1 - c0))
-    if d == 0 or d > r0 + r1 or d < abs(r0 - r1):
-        return np.zeros((0, 2))
-    a = (r0 * r0 - r1 * r1 + d * d) / (2 * d)
-    h = math.sqrt(max(r0 * r0 - a * a, 0.0))
-    e = (c1 - c0) / d
-    m = c0 + a * e
-    n = np.array([-e[1], e[0]])
-    return np.array([m + h * n, m - h * n])
-
-
 def polar_angle(xy) -> np.ndarray:
     """Polar angle from +Y towards +X (rad), in (−π, π]."""
     xy = np.asarray(xy, dtype=float)
     return np.arctan2(xy[..., 0], xy[..., 1])
 
 
-def fillet_between(c1, r1: float, s1: int, c2, r2: float, s2: int, rf: float, near) -> tuple:
-    """A fillet circle of radius ``rf`` tangent to two circles.
-
-    ``s = +1``: the fillet lies outside that circle (external tangency, centre at distance r + rf);
-    ``s = −1``: inside it (internal tangency, distance r − rf). Of the two solutions the one
-    whose centre is nearest the point ``near`` is taken. Returns (centre, tangent point on circle 1,
-    tangent point on circle 2), or None if no such circle exists.
-    """
-    c1, c2 = np.asarray(c1, float), np.asarray(c2, float)
-    d1, d2 = r1 + s1 * rf, r2 + s2 * rf
-    if d1 <= 0 or d2 <= 0:
-        return None
-    pts = circle_intersections(c1, d1, c2, d2)
-    if len(pts) == 0:
-        return None
-    c = pts[int(np.argmin(np.linalg.norm(pts - np.asarray(near, float), axis=1)))]
-    t1 = c1 + r1 * (c - c1) / np.linalg.norm(c - c1)
-    t2 = c2 + r2 * (c - c2) / np.linalg.norm(c - c2)
-    return c, t1, t2

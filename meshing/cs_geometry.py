@@ -107,8 +107,8 @@ class CSRing:
                 raise ValueError(f"CS tooth-space piece {i}: arcs must turn less than 180°")
         a0, a1 = float(polar_angle(start(pieces[0]))), float(polar_angle(end(pieces[-1])))
         if a0 > a1:  # given in the other sense: reverse the chain
-            from .chain import reverse_piece
-            pieces = tuple(reverse_piece(p) for p in pieces[::-1])
+            from conjugate.plane import reversed_piece
+            pieces = tuple(reversed_piece(p) for p in pieces[::-1])
             labels = tuple(labels[::-1]) if labels else None
             a0, a1 = a1, a0
         half = math.pi / zc

@@ -37,7 +37,7 @@ from conjugate.curves import Arc, Line
 from conjugate.dca import DCAFlank
 
 from .chain import (Labelled, arc_between, circle_intersections, fillet_between, mirror_piece, polar_angle,
-                    reverse_piece, rotate_piece, signed_area)
+                    reversed_piece, rotate_piece, signed_area)
 
 
 @dataclass(frozen=True)
@@ -82,7 +82,7 @@ class FSTooth:
 
     def pitch(self) -> list[tuple]:
         """Tooth 0 plus the following root arc, in increasing polar angle, as (piece, group, role)."""
-        left = [reverse_piece(mirror_piece(p)) for p in self.right()][::-1]
+        left = [reversed_piece(mirror_piece(p)) for p in self.right()][::-1]
         roles = self.roles()[::-1]
         out = [(p, "fs_root_fillets" if r == "fillet" else "fs_flanks", "left_" + r)
                for p, r in zip(left, roles)]

@@ -25,6 +25,7 @@ PAPER_TEXT = {
     "backlash_std_um": "higher → significantly lower",
     "load_fs_vm_max_mpa": "precise ≈ 40 % lower",
     "root_stress_max_mpa": "precise 10–15 MPa lower (main load-bearing teeth)",
+    "root_safety_factor": "—",
     "loaded_pairs": "6–7 pairs (precise)",
     "peak_pressure_mpa": "more uniform in the precise design",
     "tip_clearance_min_um": "better in the precise design",
@@ -44,6 +45,7 @@ ROWS = [
     ("load_fs_vm_max_mpa", "load: max FS von Mises (MPa)"),
     ("load_cs_vm_max_mpa", "load: max CS von Mises (MPa)"),
     ("root_stress_max_mpa", "load: max root fillet stress (MPa)"),
+    ("root_safety_factor", "load: root safety factor against yield (fea.yield_fs / max root stress)"),
     ("loaded_pairs", "load: pairs carrying load"),
     ("peak_pressure_mpa", "load: peak contact pressure (MPa)"),
     ("tip_hertz_p0_mpa", "load: Hertz peak pressure on the FS tip round (MPa)"),
@@ -55,6 +57,9 @@ ROWS = [
 
 def compare(results: str | Path, case) -> dict:
     rows = {m: design_metrics(results, case.name, m) for m in ("approximate", "precise")}
+    for r in rows.values():   # the FS root against the material's yield strength (tooth bending)
+        if r.get("root_stress_max_mpa"):
+            r["root_safety_factor"] = case.fea.yield_fs / r["root_stress_max_mpa"]
     table = []
     for key, label in ROWS:
         a, p = rows["approximate"].get(key), rows["precise"].get(key)

@@ -16,7 +16,7 @@ import numpy as np
 
 from conjugate.curves import Arc, Line
 from conjugate.dca import DCAFlank
-from meshing.chain import arc_between, fillet_between, mirror_piece, reverse_piece
+from meshing.chain import arc_between, fillet_between, mirror_piece, reversed_piece
 
 
 @dataclass(frozen=True)
@@ -53,7 +53,7 @@ def fixture_tooth_space(case, gap: float = 0.05, depth: float = 0.4, fillet: flo
     half = math.pi / zc
     right.append(arc_between(o, r_tip, tt_tip, (r_tip * math.sin(half), r_tip * math.cos(half))))
     labels_r = ["bottom", "fillet", "flank", "flank", "flank", "fillet", "tip"]
-    left = [reverse_piece(mirror_piece(p)) for p in right][::-1]
+    left = [reversed_piece(mirror_piece(p)) for p in right][::-1]
     # merge the two half bottoms into one arc
     bottom = arc_between(o, r_bot, left[-1].p0, right[0].p1)
     pieces = tuple(left[:-1]) + (bottom,) + tuple(right[1:])

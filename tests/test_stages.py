@@ -11,11 +11,13 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_each_stage_depends_on_what_its_command_imports():
-    """The FEA imports meshing (fem reads the mesh stage's geometry), so the FEA rule lists meshing's
-    sources; every stage lists its own entry module; the import scan follows lazy imports too
-    (conjugate/__main__.py imports the solver inside main)."""
+    """Every stage lists its own entry module; the import scan follows lazy imports too
+    (conjugate/__main__.py imports the solver inside main). The FEA reads the mesh stage's files
+    (teeth.json carries the tip points), not its code: it depends on meshing through the mesh stamp."""
     fea = stages.sources("fem")
-    assert "fem/__main__.py" in fea and any(f.startswith("meshing/") for f in fea)
+    assert "fem/__main__.py" in fea and "fem/gear_model.py" in fea
+    assert not any(f.startswith("meshing/") for f in fea)
+    assert any(f.startswith("meshing/") for f in stages.sources("meshing"))
     conj = stages.sources("conjugate")
     assert "conjugate/solver.py" in conj and "casefile/load.py" in conj
     assert not any(f.startswith(("meshing/", "fem/")) for f in conj)
@@ -28,6 +30,7 @@ def test_generated_rules_follow_the_graph():
     mk = stages.makefile()
     for st in stages.STAGES:
         assert f"$(RES)/{st.name}.stamp: " + " ".join(f"$(RES)/{n}.stamp" for n in st.needs) in mk
+    assert "$(RES)/fea.stamp: $(RES)/mesh.stamp " in mk
     # the FEA runs the case's own designs, one process each
     assert "$(PY) -m casefile methods $(CASEFILE)" in mk and "--method $$m &" in mk
 
@@ -42,3 +45,10 @@ def test_make_dry_run_runs_the_stages_in_order(tmp_path):
              if " -m " in line and "--out results" in line]
     assert order == ["conjugate", "conjugate.cs_profile", "conjugate.backlash_stage", "meshing", "fem",
                      "pipeline.compare", "pipeline.summary"], p.stdout
+
+
+def test_case_geometry_does_not_import_the_case_loader():
+    """The loader checks a case with the tooth and cam geometry (conjugate.dca, .manufacture,
+    .neutral); those modules import nothing of casefile, so the dependency runs one way."""
+    for m in ("conjugate.dca", "conjugate.manufacture", "conjugate.neutral", "conjugate.plane"):
+        assert not any(f.startswith("casefile/") for f in stages.sources(m)), m
