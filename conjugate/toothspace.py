@@ -69,8 +69,9 @@ def _fillet(C_flank, rho, R, f, inside_space: bool, near) -> tuple[np.ndarray, n
     sol = fillet_between((0.0, 0.0), R, -1 if inside_space else 1, C_flank, rho, -1, f, near)
     if sol is None:
         raise ValueError("no fillet circle of this radius")
-    centre, on_circle, on_flank = sol
-    return centre, on_flank, on_circle
+    centre, on_circle, _ = sol
+    u = (centre - C_flank) / np.linalg.norm(centre - C_flank)   # (in this order: the fits' bits do not move)
+    return centre, C_flank + rho * u, on_circle
 
 
 def _tip_end_margin(fit: FlankFit, zc: int, R: float, f: float) -> float:

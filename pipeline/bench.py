@@ -1,14 +1,14 @@
 """``make bench``: timings of every stage, with the accuracy each one reached.
 
-Each stage package offers ``bench(case_path) -> dict``; this module calls the
-ones that exist, prints one table per stage, and writes ``results/bench.json``.
+Every benchmark is a function ``bench_<name>(case_path) -> dict`` of this module (the one bench
+entry; the design search's evaluation rate is ``pipeline.optimise.bench``); ``main`` runs them
+in pipeline order, prints each result and writes ``results/bench.json``.
 Timings are wall-clock on this machine (2 cores); run with nothing else busy.
 """
 from __future__ import annotations
 
 import argparse
 import dataclasses
-import importlib
 import json
 import math
 import time
@@ -58,7 +58,7 @@ def bench_conjugate(case_path: str) -> dict:
     return out
 
 
-CONJUGATE_TARGET_S = 1.0   # issue 18: the conjugate stage, both methods together, on any shipped cam
+CONJUGATE_TARGET_S = 1.0   # the conjugate stage, both methods together, on any shipped cam
 
 
 def bench_cams(case_path: str) -> dict:
@@ -90,26 +90,142 @@ def bench_cams(case_path: str) -> dict:
     return out
 
 
-STAGES = [
-    ("conjugate", "pipeline.bench:bench_conjugate"),
-    ("cams", "pipeline.bench:bench_cams"),
-    ("backlash", "conjugate.bench_backlash:bench"),
-    ("optimise", "pipeline.optimise:bench"),   # evaluations per second of the design search
-    ("mesh", "meshing.bench:bench"),
-    ("fea", "fem.bench:bench"),
-    ("pipeline", "pipeline.bench_e2e:bench"),
-]
+def bench_backlash(case_path: str) -> dict:
+    """Profile and backlash stages per design: the arc fit and tooth space, and the full-cycle
+    backlash computation (seconds)."""
+    from conjugate.backlash_stage import precise_zones, run_design
+    from conjugate.cs_profile import build_profile
+    from conjugate.solver import solve
+
+    case = load_case(case_path)
+    zones = precise_zones(case)
+    out = {}
+    for method in case.conjugate.methods:
+        p = solve(case, method).points()
+        q = np.column_stack([p["x2"], p["y2"]])
+        t0 = time.perf_counter()
+        _, ts = build_profile(case, method, q)
+        out[f"profile_fit_{method}_s"] = time.perf_counter() - t0
+        _, _, dt = run_design(case, ts, zones)
+        out[f"backlash_cycle_{method}_s"] = dt
+    return out
 
 
-SLOW = ("fea", "pipeline")
+def _tooth_space(case, method: str):
+    """The design's CS tooth space: ``results/<case>/<method>/cs_profile.json`` when it exists and
+    matches the case, else built in-process from the conjugate solver and the arc fit."""
+    from meshing.source import load_tooth_space
 
-
-def _load(spec: str):
-    mod, _, fn = spec.partition(":")
+    path = Path("results") / case.name / method / "cs_profile.json"
     try:
-        return getattr(importlib.import_module(mod), fn)
-    except (ImportError, AttributeError):
-        return None
+        return load_tooth_space(path, case, method), str(path)
+    except (FileNotFoundError, ValueError):
+        from conjugate.cs_profile import build_profile
+        from conjugate.solver import solve
+
+        pts = solve(case, method).points()
+        q = np.stack([pts["x2"], pts["y2"]], -1)
+        q = q[np.argsort(-q[:, 1], kind="stable")]
+        return build_profile(case, method, q)[1], "computed in-process"
+
+
+def bench_mesh(case_path: str, levels: tuple[str, ...] = ("coarse", "default", "fine"),
+               method: str = "precise") -> dict:
+    """Mesh the design once per level with :func:`meshing.build.mesh_design`, the function the mesh
+    stage runs (tip-contact patches, tip and flank cores, quality checks, statistics; no pictures),
+    in a temporary directory; report its timings and the element and node counts per body."""
+    import tempfile
+
+    from meshing.build import mesh_design
+
+    case = load_case(case_path)
+    ts, src = _tooth_space(case, method)
+    out = {"case": case.name, "method": method, "cs_profile": src, "levels": {}}
+    with tempfile.TemporaryDirectory() as tmp:
+        for lv in levels:
+            t0 = time.perf_counter()
+            q = mesh_design(case, ts, Path(tmp) / lv, method, lv, pictures=False)
+            wall = time.perf_counter() - t0
+            b = q["bodies"]
+            out["levels"][lv] = {
+                "gmsh_s": q["timings_s"]["gmsh"], "checks_s": q["timings_s"]["checks"],
+                "statistics_s": q["timings_s"]["statistics"], "wall_s": wall,
+                "elements": {k: v["elements"] for k, v in b.items()},
+                "nodes": {k: v["nodes"] for k, v in b.items()},
+                "min_angle_deg": {k: v["min_angle_deg"] for k, v in b.items()},
+                "tip_cores": q["tip_contact_cores"]["count"], "flank_cores": q["flank_contact_cores"]["count"],
+                "target_default_s": 10.0 if lv == "default" else None,
+            }
+    return out
+
+
+def bench_fea(case_path: str, out_root: str = "results") -> dict:
+    """FEA per design on the meshes of ``results/<case>/<method>/mesh`` (``make bench-all`` builds
+    them first): time per step, DOFs, Newton iterations, factorisations, peak memory. A design
+    without a mesh is reported as skipped."""
+    from fem.run import run_design
+
+    case = load_case(case_path)
+    out = {}
+    for method in case.conjugate.methods:
+        mesh = Path(out_root) / case.name / method / "mesh" / "model.msh"
+        if not mesh.is_file():
+            out[method] = {"skipped": f"no mesh at {mesh}"}
+            continue
+        t0 = time.perf_counter()
+        s = run_design(case, method, out_root, pictures=False)
+        conv = s["convergence"]["total"]
+        out[method] = {
+            "seconds_total": time.perf_counter() - t0,
+            "seconds": s["timings_s"],
+            "newton_per_increment": {st: [r.get("iterations") for r in s["steps"][st]["increments"]]
+                                     for st in ("assembly", "load")},
+            "dofs": s["model"]["mesh_stats"]["dofs"],
+            "newton_iterations": conv["newton_iterations"],
+            "factorizations": conv["linear_factorizations"],
+            "factor_time_s": conv["linear_factor_time_s"],
+            "krylov_iterations": conv["linear_krylov_iterations"],
+            "peak_rss_MB": s["memory_peak_rss_MB"],
+            "target_s": 60.0,
+        }
+    return out
+
+
+def bench_pipeline(case_path: str) -> dict:
+    """End-to-end time of ``make case=…`` per stage (fresh results directory, the case's designs)."""
+    import tempfile
+
+    from .compare import compare
+    from .stages import run_stages
+
+    case = load_case(case_path)
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        times = run_stages(case_path, Path(tmp) / "results")
+        t1 = time.perf_counter()
+        compare(Path(tmp) / "results", case)
+        times["compare"] = time.perf_counter() - t1
+        total = time.perf_counter() - t0
+    return {"stage_seconds": times, "total_seconds": total, "target_seconds": 120.0}
+
+
+def _bench_optimise(case_path: str) -> dict:
+    from .optimise import bench
+
+    return bench(case_path)
+
+
+# the one list of benchmarks, in pipeline order (``make bench``: all but SLOW; ``make bench-all``: all)
+BENCHES = [
+    ("conjugate", bench_conjugate),
+    ("cams", bench_cams),
+    ("backlash", bench_backlash),
+    ("optimise", _bench_optimise),   # evaluations per second of the design search
+    ("mesh", bench_mesh),
+    ("fea", bench_fea),
+    ("pipeline", bench_pipeline),
+]
+SLOW = ("fea", "pipeline")
 
 
 def main(argv=None) -> int:
@@ -122,15 +238,11 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     report = {"case": args.case, "code_version": code_version(), "source_hash": source_hash(),
               "libraries": library_versions()}
-    for name, spec in STAGES:
+    for name, fn in BENCHES:
         if args.only and name not in args.only:
             continue
         if not args.only and not args.all and name in SLOW:
             print(f"== {name}: skipped (slow; `make bench-all` or --all runs it)")
-            continue
-        fn = _load(spec)
-        if fn is None:
-            print(f"== {name}: no bench available")
             continue
         print(f"== {name}", flush=True)
         t0 = time.perf_counter()
