@@ -1,4 +1,4 @@
-"""gmsh 2D meshes of the flexspline (FS), circular spline (CS) and cam (issue 4; docs/meshing.md).
+"""gmsh 2D meshes of the flexspline (FS), circular spline (CS) and cam (docs/meshing.md).
 
 >>> from meshing import load
 >>> mesh, info = load("results/dca160/precise/mesh/model.msh")      # doctest: +SKIP

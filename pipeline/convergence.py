@@ -1,6 +1,6 @@
 """Mesh convergence of the contact FEA from a study over ``mesh.level`` (coarse → default → fine).
 
-Issue 5's criterion: max FS von Mises and the root stress of the most loaded tooth change by ≤ 2 %
+The criterion: max FS von Mises and the root stress of the most loaded tooth change by ≤ 2 %
 from ``default`` to ``fine``. The most loaded tooth pair can move by one tooth from one mesh to the
 next (neighbouring pairs carry nearly equal loads), and the root stress varies strongly from tooth
 to tooth around the cam, so the root stress is reported two ways: at each mesh's own most loaded

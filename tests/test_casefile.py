@@ -257,3 +257,11 @@ def test_show_prints_every_default(capsys):
     assert out["cs_profile"]["c_tip"] == pytest.approx(0.05 * 0.3175)
     assert main(["methods", str(ROOT / "cases" / "dca160.toml")]) == 0
     assert capsys.readouterr().out.split() == ["precise", "approximate"]
+
+
+def test_readme_case_file_loads():
+    """The minimal case file of the README is a valid case (the first ```toml block)."""
+    text = (ROOT / "README.md").read_text()
+    block = text.split("```toml\n", 1)[1].split("```", 1)[0]
+    case = load_case_dict(tomllib.loads(block), source="README.md")
+    assert case.name == "mygear" and case.fea.torque == 20.0

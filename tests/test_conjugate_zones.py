@@ -41,7 +41,7 @@ def test_points_satisfy_meshing_equation(solutions, method):
     res = solutions[method]
     mesh = Meshing(res.flank, res.kinematics, 1)
     for b in res.branches:
-        assert np.max(np.abs(mesh.f(b.u, b.x))) < 1e-9        # normalised residual (issue 2)
+        assert np.max(np.abs(mesh.f(b.u, b.x))) < 1e-9        # normalised residual (spec: 1e-9)
     p = res.points()
     assert np.max(np.abs(mesh.f(p["u"], p["x"]))) < 1e-9
     # and the S2 points are r2 = R(β) r1 + p of those roots

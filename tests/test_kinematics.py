@@ -14,7 +14,7 @@ def ell(case160):
 
 
 def test_perimeter_condition(ell, case160):
-    # b solves 4·a·E(e²) = 2π·r_m to machine precision (1e-12 relative, issue 2) ...
+    # b solves 4·a·E(e²) = 2π·r_m to machine precision (1e-12 relative) ...
     assert abs(ell.perimeter() / (2 * math.pi * case160.r_m) - 1.0) < 1e-12
     # ... and the perimeter checked independently by quadrature of the polar form
     f = lambda t: math.hypot(*ell.radius(np.array(t), 1))  # noqa: E731

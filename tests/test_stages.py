@@ -52,3 +52,21 @@ def test_case_geometry_does_not_import_the_case_loader():
     .neutral); those modules import nothing of casefile, so the dependency runs one way."""
     for m in ("conjugate.dca", "conjugate.manufacture", "conjugate.neutral", "conjugate.plane"):
         assert not any(f.startswith("casefile/") for f in stages.sources(m)), m
+
+
+def test_imports_flow_one_way():
+    """Data flow case → conjugate → meshing → fem → pipeline: no module imports a later package,
+    except the case checks, which use the tooth and cam geometry (imports no casefile module, above)."""
+    order = {p: i for i, p in enumerate(stages.PACKAGES)}
+    allowed = {("casefile", "conjugate.dca"), ("casefile", "conjugate.manufacture"),
+               ("casefile", "conjugate.neutral")}
+    upward = []
+    for f in sorted(ROOT.glob("*/*.py")):
+        pkg = f.parts[-2]
+        if pkg not in order:
+            continue
+        name = pkg if f.stem == "__init__" else f"{pkg}.{f.stem}"
+        for m in stages._imports(f, name):
+            if order[m.split(".")[0]] > order[pkg] and (pkg, m) not in allowed:
+                upward.append(f"{f.relative_to(ROOT)} -> {m}")
+    assert not upward, upward
