@@ -47,7 +47,9 @@ def to_toml(case: Case) -> str:
     return tomli_w.dumps(case_to_raw(case))
 
 
-def _set(raw: dict, dotted: str, value: Any) -> None:
+def set_key(raw: dict, dotted: str, value: Any) -> None:
+    """Set ``section.key`` in a raw case dict, in ``[advanced.section]`` for an advanced key, and drop
+    any other place the dict had it (so a file's ``[fea] newton_rtol`` and an override never clash)."""
     parts = dotted.split(".")
     if len(parts) == 1:
         if parts[0] not in ("name", "description"):
@@ -85,5 +87,5 @@ def with_overrides(case: Case, overrides: dict[str, Any]) -> Case:
 
     raw = copy.deepcopy(getattr(case, "_raw", None) or case_to_raw(case))
     for k, v in overrides.items():
-        _set(raw, k, _plain(v))
+        set_key(raw, k, _plain(v))
     return load_case_dict(raw, source=f"{case.name} with {overrides}")

@@ -45,6 +45,7 @@ from pathlib import Path
 from typing import Any
 
 from casefile import CaseError, case_to_dict, load_case_dict
+from casefile.write import set_key
 from casefile.output import code_version, provenance, source_hash, write_csv, write_json, write_text
 
 from . import stages as stage_mod
@@ -79,12 +80,12 @@ def _set_dotted(raw: dict, dotted: str, value: Any, where: str) -> None:
     parts = dotted.split(".")
     if len(parts) == 1 and parts[0] in ("name", "description"):
         raise StudyError(f"{where}: override '{dotted}' is not allowed (the study names its variants)")
-    d = raw
-    for p in parts[:-1]:
-        d = d.setdefault(p, {})
-        if not isinstance(d, dict):
-            raise StudyError(f"{where}: override '{dotted}': '{p}' is not a section")
-    d[parts[-1]] = value
+    if not isinstance(raw.get(parts[0], {}), dict):
+        raise StudyError(f"{where}: override '{dotted}': '{parts[0]}' is not a section")
+    try:   # section.key, in [advanced.section] for a solver or mesh-core knob (casefile.write.set_key)
+        set_key(raw, dotted, value)
+    except CaseError as exc:
+        raise StudyError(f"{where}: {exc}") from None
 
 
 def load_study(path: str | Path, cases_dir: str | Path = ROOT / "cases") -> Study:

@@ -265,3 +265,17 @@ def test_readme_case_file_loads():
     block = text.split("```toml\n", 1)[1].split("```", 1)[0]
     case = load_case_dict(tomllib.loads(block), source="README.md")
     assert case.name == "mygear" and case.fea.torque == 20.0
+
+
+def test_set_key_moves_an_advanced_key_wherever_the_file_had_it():
+    """A study override (or with_overrides) of an [advanced] knob replaces it wherever the base file
+    put it, so the two places never clash."""
+    from casefile.write import set_key
+
+    for base in (variant(lambda d: d.update(advanced={"fea": {"newton_rtol": 1e-7}})),
+                 variant(lambda d: d.update(fea={"newton_rtol": 1e-7}))):
+        set_key(base, "fea.newton_rtol", 1e-9)
+        assert base["advanced"]["fea"] == {"newton_rtol": 1e-9} and "newton_rtol" not in base.get("fea", {})
+        assert load_case_dict(base).fea.newton_rtol == 1e-9
+    with pytest.raises(CaseError, match="section.key"):
+        set_key(variant(lambda d: None), "fea.newton.rtol", 1.0)
