@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from conjugate.curves import Arc, Line
-from conjugate.plane import circle_intersections, fillet_between, reversed_piece, rot  # noqa: F401 (re-exported)
+from conjugate.plane import rot
 
 Piece = Line | Arc
 

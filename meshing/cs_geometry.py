@@ -24,8 +24,9 @@ import numpy as np
 
 from casefile import Case, CaseError
 from conjugate.curves import Arc, Line, sample_chain
+from conjugate.plane import rot
 
-from .chain import Labelled, end, polar_angle, rot, rotate_piece, signed_area, start
+from .chain import Labelled, end, polar_angle, rotate_piece, signed_area, start
 
 CS_GROUPS = ("cs_tips", "cs_fillets", "cs_flanks", "cs_bottoms")
 MAX_CORNER = math.radians(30.0)   # largest direction change accepted where two pieces meet

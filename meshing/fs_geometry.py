@@ -35,9 +35,9 @@ import numpy as np
 from casefile import Case, CaseError
 from conjugate.curves import Arc, Line
 from conjugate.dca import DCAFlank
+from conjugate.plane import circle_intersections, fillet_between, reversed_piece
 
-from .chain import (Labelled, arc_between, circle_intersections, fillet_between, mirror_piece, polar_angle,
-                    reversed_piece, rotate_piece, signed_area)
+from .chain import Labelled, arc_between, mirror_piece, polar_angle, rotate_piece, signed_area
 
 
 @dataclass(frozen=True)

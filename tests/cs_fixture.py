@@ -16,7 +16,8 @@ import numpy as np
 
 from conjugate.curves import Arc, Line
 from conjugate.dca import DCAFlank
-from meshing.chain import arc_between, fillet_between, mirror_piece, reversed_piece
+from conjugate.plane import fillet_between, reversed_piece
+from meshing.chain import arc_between, mirror_piece
 
 
 @dataclass(frozen=True)

@@ -213,7 +213,7 @@ def test_bad_cs_chains_are_caught(case):
 def test_cs_tooth_spaces_that_overlap_are_caught(case):
     """A tooth space scaled wider than one pitch crosses its neighbours."""
     ts = fixture_tooth_space(case, gap=0.05, depth=0.4)
-    from meshing.chain import rot
+    from conjugate.plane import rot
 
     half = math.pi / case.gear.zc
     a = 1.6   # stretch the angles of every point by 1.6 about the axis, then clip to the pitch ends

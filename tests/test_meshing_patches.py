@@ -19,7 +19,8 @@ from conjugate.curves import sample_chain
 from meshing import load
 from meshing.build import mesh_design, prepare
 from meshing.fs_geometry import fs_tooth
-from meshing.chain import polar_angle, rot
+from conjugate.plane import rot
+from meshing.chain import polar_angle
 from meshing.interference import assembly_poses
 from meshing.patches import tip_contact_patches, tip_gaps, tip_points_s1
 from meshing.sizes import sizes_for
