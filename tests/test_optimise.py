@@ -49,7 +49,9 @@ def test_recovers_a_known_optimum(tmp_path, solutions):
     target = [list(z.phi1_deg) for z in solutions["precise"].zones if z.flank == "right"]
     raw = copy.deepcopy(BASE)
     raw["name"] = "recover"
-    raw["dca"].update(sp=0.62, rho_a=0.74)
+    # the wider start tooth keeps no room for dca160's 0.02 mm root fillet (the loader refuses it, the
+    # mesh stage could not build it); the search sets its own fillet, so the start gets one that fits
+    raw["dca"].update(sp=0.62, rho_a=0.74, root_fillet=0.012)
     raw["optimise"] = {**_fixed(BASE, {"sp": [0.59, 0.63], "rho_a": [0.70, 0.76]}), **PERMISSIVE,
                        "objective": "zones", "target_zones": target, "popsize": 5, "maxiter": 6,
                        "polish_maxiter": 80}
