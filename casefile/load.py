@@ -1,13 +1,16 @@
 """Read a TOML case, check every key, resolve defaults, run the geometric checks."""
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import tomllib
 from pathlib import Path
 from typing import Any
 
-from .schema import OPTIONAL_SECTIONS, REQUIRED_SECTIONS, SECTIONS, TOP_LEVEL, Case, CaseError
+from .budget import check_mesh_budget, check_torque
+from .schema import (ADVANCED, ADVANCED_SECTION, OPTIONAL_SECTIONS, REQUIRED_SECTIONS, SECTIONS, TOP_LEVEL, Case,
+                     CaseError, is_advanced)
 
 
 def _typename(kind: type) -> str:
@@ -41,14 +44,37 @@ def _resolve_expr(key: str, expr: str, m: float, source: str) -> float:
     return float(coef) * m
 
 
+def _merge_advanced(name: str, cls: type, raw: Any, adv: Any, source: str) -> Any:
+    """The section's keys from ``[name]`` and ``[advanced.name]`` in one table."""
+    if not isinstance(raw, dict):
+        raise CaseError(name, raw, "must be a table ([" + name + "])", source)
+    if adv is None:
+        return raw
+    if not isinstance(adv, dict):
+        raise CaseError(f"{ADVANCED_SECTION}.{name}", adv, f"must be a table ([{ADVANCED_SECTION}.{name}])", source)
+    allowed = ADVANCED.get(name, ())
+    for k in adv:
+        if k not in allowed:
+            user = k in {f.name for f in dataclasses.fields(cls)}
+            raise CaseError(f"{ADVANCED_SECTION}.{name}.{k}", adv[k],
+                            (f"is a designer's key: set it in [{name}]" if user else "unknown key")
+                            + f"; allowed in [{ADVANCED_SECTION}.{name}]: {', '.join(allowed)}", source)
+        if k in raw:
+            raise CaseError(f"{name}.{k}", raw[k], f"is given twice, in [{name}] and in [{ADVANCED_SECTION}.{name}]",
+                            source)
+    return {**raw, **adv}
+
+
 def _section(name: str, cls: type, raw: Any, m: float | None, source: str):
     if not isinstance(raw, dict):
         raise CaseError(name, raw, "must be a table ([" + name + "])", source)
     fields = {f.name: f for f in dataclasses.fields(cls)}
     for k in raw:
         if k not in fields:
-            raise CaseError(f"{name}.{k}", raw[k],
-                            f"unknown key; allowed in [{name}]: {', '.join(fields)}", source)
+            user = [f for f in fields if not is_advanced(name, f)]
+            adv = ADVANCED.get(name, ())
+            raise CaseError(f"{name}.{k}", raw[k], f"unknown key; allowed in [{name}]: {', '.join(user)}"
+                            + (f"; in [{ADVANCED_SECTION}.{name}]: {', '.join(adv)}" if adv else ""), source)
     values = {}
     for fname, f in fields.items():
         key = f"{name}.{fname}"
@@ -74,9 +100,16 @@ def _section(name: str, cls: type, raw: Any, m: float | None, source: str):
 def load_case_dict(raw: dict, source: str = "") -> Case:
     """Validate a parsed case dictionary and return the resolved :class:`Case`."""
     for k in raw:
-        if k not in SECTIONS and k not in TOP_LEVEL:
+        if k not in SECTIONS and k not in TOP_LEVEL and k != ADVANCED_SECTION:
             raise CaseError(k, raw[k], "unknown top-level key; allowed: "
-                            + ", ".join((*TOP_LEVEL, *SECTIONS)), source)
+                            + ", ".join((*TOP_LEVEL, *SECTIONS, ADVANCED_SECTION)), source)
+    advanced = raw.get(ADVANCED_SECTION, {})
+    if not isinstance(advanced, dict):
+        raise CaseError(ADVANCED_SECTION, advanced, f"must be a table ([{ADVANCED_SECTION}])", source)
+    for k in advanced:
+        if k not in ADVANCED:
+            raise CaseError(f"{ADVANCED_SECTION}.{k}", advanced[k], f"unknown section of [{ADVANCED_SECTION}]; "
+                            f"allowed: {', '.join(ADVANCED)}", source)
     name = raw.get("name")
     if not isinstance(name, str) or not name or not name.replace("_", "").replace("-", "").isalnum():
         raise CaseError("name", name, "is required: a non-empty string of letters, digits, '-' or '_'",
@@ -88,11 +121,16 @@ def load_case_dict(raw: dict, source: str = "") -> Case:
         if s not in raw:
             raise CaseError(s, None, f"section [{s}] is required", source)
     gear = _section("gear", SECTIONS["gear"], raw["gear"], None, source)
-    parts = {s: _section(s, cls, raw.get(s, {}), gear.m, source)
+    parts = {s: _section(s, cls, _merge_advanced(s, cls, raw.get(s, {}), advanced.get(s), source), gear.m, source)
              for s, cls in SECTIONS.items() if s != "gear" and (s in raw or s not in OPTIONAL_SECTIONS)}
     case = Case(name=name, description=desc, gear=gear, **parts)
     _check_cam_keys(raw.get("cam", {}), case.cam.shape, source)
     check_geometry(case, source)
+    check_blank(case, source)
+    check_cs_outer(case, source)
+    check_mesh_budget(case, source)
+    check_torque(case, source)
+    object.__setattr__(case, "_raw", copy.deepcopy(raw))   # the file's own keys, for write.with_overrides
     return case
 
 
@@ -121,7 +159,7 @@ def load_case(path: str | Path) -> Case:
 
 def check_geometry(case: Case, source: str = "") -> None:
     """The physical and geometric rules of ``spec/dca_profile.md``."""
-    from conjugate.dca import DCAFlank  # local import: conjugate imports casefile
+    from conjugate.dca import DCAFlank  # the tooth geometry (imports no casefile module)
 
     g = case.gear
     if g.zc <= g.zf:
@@ -134,7 +172,9 @@ def check_geometry(case: Case, source: str = "") -> None:
     if g.w0_star * g.m >= 0.2 * case.r_m:
         raise CaseError("gear.w0_star", g.w0_star,
                         "w0*·m must be below 0.2·r_m (the ellipse model is for small deformation)", source)
-    DCAFlank.from_case(case).check(source)
+    bad = DCAFlank.from_case(case).violation()
+    if bad:
+        raise CaseError(*bad, source)
     check_cam(case, source)
 
 
@@ -163,3 +203,56 @@ def check_cam(case: Case, source: str = "") -> None:
         raise CaseError(key, val, f"the rim cannot follow this cam: peak bending stress E_fs·t/2·|Δκ| = "
                         f"{bend['stress_mpa']:.1f} MPa (at φ = {bend['at_phi_deg']:.2f}°) exceeds "
                         f"cam.max_bending_ratio·fea.yield_fs = {limit:.1f} MPa", source)
+
+
+def check_blank(case: Case, source: str = "") -> None:
+    """The FS root fillet and tip round fit the tooth (the rules ``meshing.fs_geometry`` builds by).
+
+    Root fillet: smaller than ρf, tangent to the concave arc between F and the root circle, and
+    clear of the next tooth's fillet (root land > 0). Tip round (if > 0): smaller than ρa,
+    tangent to the convex arc above A and to the tip circle, leaving a tip flat between the two.
+    """
+    from conjugate.manufacture import ToothBlank  # the tooth geometry (imports no casefile module)
+
+    tb = ToothBlank.from_case(case)
+    fl, rf, rt = tb.flank, case.dca.root_fillet, case.dca.tip_round
+    if rf >= fl.rho_f:
+        raise CaseError("dca.root_fillet", rf, "the root fillet must be smaller than the concave arc radius "
+                        f"dca.rho_f = {fl.rho_f} mm", source)
+    try:
+        land = tb.root_land(rf)
+    except ValueError:
+        land = None
+    if land is None or land <= 0:
+        raise CaseError("dca.root_fillet", rf, "the root fillet does not fit between the concave arc, the root "
+                        "circle and the next tooth's fillet; the largest that fits this tooth is "
+                        f"{tb.max_fillet_axis():.4f} mm", source)
+    if rt <= 0:
+        return
+    if rt >= fl.rho_a:
+        raise CaseError("dca.tip_round", rt, "the tip round must be smaller than the convex arc radius "
+                        f"dca.rho_a = {fl.rho_a} mm", source)
+    try:
+        *_, flat, above_a = tb.tip_round(rt)
+    except ValueError:
+        raise CaseError("dca.tip_round", rt, "no circle of this radius is tangent to both the convex arc and "
+                        "the tip circle", source) from None
+    if not above_a > 0:
+        raise CaseError("dca.tip_round", rt, "the tip round does not fit on the convex arc: it must end above "
+                        f"the tangent point A (it ends {-above_a * 1e3:.1f} µm of arc below A)", source)
+    if not flat > 0:
+        raise CaseError("dca.tip_round", rt, "the tip rounds of the two flanks overlap: the tip circle must keep "
+                        f"a flat between them (tip thickness of the sharp tooth {tb.tip_thickness():.4f} mm)",
+                        source)
+
+
+def check_cs_outer(case: Case, source: str = "") -> None:
+    """The CS outer circle lies at least 4·t beyond the tooth-space bottom circle a + y_tip + c_tip
+    (the rule ``meshing.cs_geometry`` applies to the built ring)."""
+    from conjugate.dca import DCAFlank  # the tooth geometry (imports no casefile module)
+
+    r_bottom = case.neutral.major_radius + DCAFlank.from_case(case).y_tip + case.cs_profile.c_tip
+    need = r_bottom + 4 * case.gear.t
+    if case.mesh.cs_outer_radius < need:
+        raise CaseError("mesh.cs_outer_radius", case.mesh.cs_outer_radius, "must exceed the CS tooth-space bottom "
+                        f"radius {r_bottom:.4f} mm by at least 4·t (>= {need:.4f} mm)", source)

@@ -24,8 +24,9 @@ import numpy as np
 
 from casefile import Case, CaseError
 from conjugate.curves import Arc, Line, sample_chain
+from conjugate.plane import rot
 
-from .chain import Labelled, end, polar_angle, rot, rotate_piece, signed_area, start
+from .chain import Labelled, end, polar_angle, rotate_piece, signed_area, start
 
 CS_GROUPS = ("cs_tips", "cs_fillets", "cs_flanks", "cs_bottoms")
 MAX_CORNER = math.radians(30.0)   # largest direction change accepted where two pieces meet
@@ -107,8 +108,8 @@ class CSRing:
                 raise ValueError(f"CS tooth-space piece {i}: arcs must turn less than 180°")
         a0, a1 = float(polar_angle(start(pieces[0]))), float(polar_angle(end(pieces[-1])))
         if a0 > a1:  # given in the other sense: reverse the chain
-            from .chain import reverse_piece
-            pieces = tuple(reverse_piece(p) for p in pieces[::-1])
+            from conjugate.plane import reversed_piece
+            pieces = tuple(reversed_piece(p) for p in pieces[::-1])
             labels = tuple(labels[::-1]) if labels else None
             a0, a1 = a1, a0
         half = math.pi / zc
