@@ -9,14 +9,18 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 from casefile.cli import case_or_exit, stage_parser
 
 from .arcfit import MIN_POINTS
+from .zones import EDGE_SEGMENTS
 from .output import write_conjugate
 
 
 def no_conjugate_message(case, method: str, n_valid: int, n_roots: int) -> str | None:
-    """Why a conjugate result cannot feed the CS fit (None if it can)."""
+    """Why a conjugate result cannot feed the CS fit (None if it can): fewer than MIN_POINTS valid
+    points on the flank (the tip round's and root fillet's envelopes bound the CS but are not fitted)."""
     if n_valid >= MIN_POINTS:
         return None
     d = case.dca
@@ -39,7 +43,8 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.perf_counter()
         res = solve(case, method)
         dt = time.perf_counter() - t0
-        n_valid = len(res.points()["u"])
+        names = np.array(res.flank.segment_names, dtype=object)[res.points()["segment"].astype(int)]
+        n_valid = int(np.sum(~np.isin(names, EDGE_SEGMENTS)))   # the flank's points: the CS is fitted to them
         why = no_conjugate_message(case, method, n_valid, sum(len(b.u) for b in res.branches))
         if why:   # nothing is written for this method, and an older result is withdrawn
             (Path(args.out) / case.name / method / "conjugate.json").unlink(missing_ok=True)

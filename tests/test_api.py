@@ -13,13 +13,13 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def test_example_script_runs(tmp_path):
     """examples/w0_from_python.py as a user runs it; its w0* = 1 row is dca160's precise design, whose
-    zones the conjugate tests pin (docs/validation.md: [2.8867, 10.9253] ∪ [16.0814, 46.7014])."""
+    zones with the tip round in every stage are [3.0290, 10.9253] ∪ [16.0814, 44.6763] (README)."""
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     p = subprocess.run([sys.executable, str(ROOT / "examples" / "w0_from_python.py"), str(tmp_path)],
                        capture_output=True, text=True, env=env, timeout=600)
     assert p.returncode == 0, p.stderr
     lines = p.stdout.splitlines()
-    assert lines[1].split()[:3] == ["1.000", "[2.887,", "10.925]"], p.stdout
+    assert lines[1].split()[:3] == ["1.000", "[3.029,", "10.925]"], p.stdout
     assert lines[2].startswith(" 1.005"), p.stdout
     for name in ("example_w0_1", "example_w0_1p005"):
         d = tmp_path / name
@@ -35,7 +35,7 @@ def test_run_returns_the_stage_summaries(tmp_path):
     r = api.run(case, stages=["conjugate"], out=tmp_path)
     assert list(r.seconds) == ["conjugate"] and r.root == tmp_path / "dca160"
     zones = [z["phi1_deg"] for z in r.summaries["conjugate"]["precise"]["zones"] if z["flank"] == "right"]
-    assert zones[0] == pytest.approx([2.8867, 10.9253], abs=1e-4)
+    assert zones[0] == pytest.approx([3.0290, 10.9253], abs=1e-4)
     # the case file written for the stages is the case itself
     assert load_case(r.root / "case.toml").gear == case.gear
 
