@@ -396,42 +396,42 @@ class RoundedDCAFlank(DCAFlank):
         return Arc((0.0, float(self.O[1])), self.R_tip, math.pi - th_t, th_t)
 
     # ------------------------------------------------------------ checks
-    def check(self, source: str = "") -> None:
-        """The sharp tooth's rules, then the round's and fillet's (CaseError naming the key)."""
-        from casefile.schema import CaseError
-
-        super().check(source)
+    def violation(self) -> tuple[str, float, str] | None:
+        """The sharp tooth's rules, then the round's and the fillet's: (case key, value, rule) or None."""
+        bad = super().violation()
+        if bad is not None:
+            return bad
         if self.y_neutral_radius <= 0:
-            raise CaseError("dca.tip_round", self.tip_round, "the rounded tooth needs the neutral radius r_m > 0",
-                            source)
+            return ("dca.tip_round", self.tip_round, "the rounded tooth needs the neutral radius r_m > 0")
         if not self.tip_round < self.rho_a:
-            raise CaseError("dca.tip_round", self.tip_round, f"the tip round must be smaller than the convex arc "
-                            f"radius rho_a = {self.rho_a} mm", source)
+            return ("dca.tip_round", self.tip_round, f"the tip round must be smaller than the convex arc "
+                    f"radius rho_a = {self.rho_a} mm")
         try:
             _, th_a, th_t, a_corner = self._round
         except ValueError:
-            raise CaseError("dca.tip_round", self.tip_round, "no circle of this radius is tangent to both the "
-                            "convex arc and the tip circle", source) from None
+            return ("dca.tip_round", self.tip_round, "no circle of this radius is tangent to both the "
+                    "convex arc and the tip circle")
         if not self.delta < th_a < a_corner:
-            raise CaseError("dca.tip_round", self.tip_round, "the tip round does not fit on the convex arc: its "
-                            f"tangent point (normal angle {math.degrees(th_a):.3f}°) must lie above A "
-                            f"({math.degrees(self.delta):.3f}°)", source)
+            return ("dca.tip_round", self.tip_round, "the tip round does not fit on the convex arc: its "
+                    f"tangent point (normal angle {math.degrees(th_a):.3f}°) must lie above A "
+                    f"({math.degrees(self.delta):.3f}°)")
         if not th_t < math.pi / 2:
-            raise CaseError("dca.tip_round", self.tip_round, "the tip rounds of the two flanks overlap: the tip "
-                            "circle keeps no flat", source)
+            return ("dca.tip_round", self.tip_round, "the tip rounds of the two flanks overlap: the tip "
+                    "circle keeps no flat")
         if self.root_fillet > 0:
             if not self.root_fillet < self.rho_f:
-                raise CaseError("dca.root_fillet", self.root_fillet, "the root fillet must be smaller than the "
-                                f"concave arc radius rho_f = {self.rho_f} mm", source)
+                return ("dca.root_fillet", self.root_fillet, "the root fillet must be smaller than the "
+                                f"concave arc radius rho_f = {self.rho_f} mm")
             try:
                 _, th_f, th_r, psi_root = self._fillet
             except ValueError:
-                raise CaseError("dca.root_fillet", self.root_fillet, "no circle of this radius is tangent to both "
-                                "the concave arc and the root circle", source) from None
+                return ("dca.root_fillet", self.root_fillet, "no circle of this radius is tangent to both "
+                                "the concave arc and the root circle")
             if not self.delta < th_f < psi_root - math.pi:
-                raise CaseError("dca.root_fillet", self.root_fillet, "the root fillet's tangent point is not on "
-                                "the concave arc between F and the root circle", source)
+                return ("dca.root_fillet", self.root_fillet, "the root fillet's tangent point is not on "
+                                "the concave arc between F and the root circle")
             # (whether the fillets of adjacent teeth overlap is the mesher's check: one flank does not need it)
+        return None
 
     # ------------------------------------------------------------ evaluation
     def segment(self, u: np.ndarray) -> np.ndarray:

@@ -75,7 +75,7 @@ BAD = [
     ("mesh-sagitta-absurd", lambda d: d.setdefault("mesh", {}).update(sag_um=1e-9), "mesh.sag_um", "triangles"),
     ("torque-beyond-yield", lambda d: d.setdefault("fea", {}).update(torque=1e9), "fea.torque",
      "rim's shear yield torque"),
-    ("tip-round-too-big", setk("dca", "tip_round", 0.5), "dca.tip_round", "above the tangent point A"),
+    ("tip-round-too-big", setk("dca", "tip_round", 0.5), "dca.tip_round", "must lie above A"),
     ("root-fillet-too-big", setk("dca", "root_fillet", 1.0), "dca.root_fillet",
      "smaller than the concave arc radius"),
     ("root-fillet-overlap", setk("dca", "root_fillet", 0.03), "dca.root_fillet", "largest that fits"),

@@ -56,7 +56,7 @@ def test_conjugate_flank_is_the_meshed_outline(rounded_case):
 
     fl = DCAFlank.from_case(rounded_case)
     assert isinstance(fl, RoundedDCAFlank)
-    fl.check()
+    assert fl.violation() is None
     t = fs_tooth(rounded_case)
     sh = np.array([0.0, rounded_case.r_m])
     mine = fl.pieces()
