@@ -52,9 +52,11 @@ def test_recovers_a_known_optimum(tmp_path, solutions):
     # the wider start tooth keeps no room for dca160's 0.02 mm root fillet (the loader refuses it, the
     # mesh stage could not build it); the search sets its own fillet, so the start gets one that fits
     raw["dca"].update(sp=0.62, rho_a=0.74, root_fillet=0.012)
+    # the target is the sharp tooth's zones (``solutions``), so the search evaluates the sharp tooth
+    # (optimise.tip_round = 0: no round, and the root fillet then does not enter the conjugate stage)
     raw["optimise"] = {**_fixed(BASE, {"sp": [0.59, 0.63], "rho_a": [0.70, 0.76]}), **PERMISSIVE,
-                       "objective": "zones", "target_zones": target, "popsize": 5, "maxiter": 6,
-                       "polish_maxiter": 80}
+                       "tip_round": 0.0, "objective": "zones", "target_zones": target, "popsize": 5,
+                       "maxiter": 6, "polish_maxiter": 80}
     rep = optimise(_write(tmp_path, raw), tmp_path / "results", tmp_path, serial=True, progress=False)
     best = rep["best_params"]
     assert abs(best["sp"] - 0.61) < 1e-5, best
