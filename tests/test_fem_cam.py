@@ -1,5 +1,10 @@
 """The rigid cam: analytic signed distance, and a toothless ring assembled on it."""
+from pathlib import Path
+
 import numpy as np
+import pytest
+
+from casefile import load_case
 
 from conjugate.kinematics import Ellipse
 from fem import elasticity, meshes
@@ -10,6 +15,7 @@ from fem.rigid import CamContour
 from fem.solver import Problem, Settings, Step
 from fem.surface import Surface
 
+ROOT = Path(__file__).resolve().parent.parent
 R_M, A, T = 24.745, 24.745 + 0.3175, 0.55
 
 
@@ -17,8 +23,7 @@ def test_cam_signed_distance_against_dense_contour():
     """Gap, normal and foot point against the distance to a 2·10⁶-segment polyline of
     conjugate.kinematics.Ellipse.contour (independent code path; chord sagitta ~3e-11 mm)."""
     cam = CamContour.grown(R_M, A, T / 2, 1.0)
-    ell = Ellipse.inextensible(R_M, A)
-    assert cam.b == ell.b
+    ell = Ellipse(cam.a, cam.b, R_M)
     phi = np.linspace(-np.pi, np.pi, 2_000_001)
     C = ell.contour(phi, offset=T / 2)
     rng = np.random.default_rng(0)
@@ -48,19 +53,59 @@ def test_cam_signed_distance_against_dense_contour():
     assert np.allclose(g2, c, rtol=1e-3)
 
 
-def test_cam_growth_law():
-    """λ = 0: the bore circle; λ = 1: the case ellipse; perimeter of the neutral ellipse = 2πr_m."""
-    c0 = CamContour.grown(R_M, A, T / 2, 0.0)
-    x = np.array([[0.0, 3.0], [R_M - T / 2, 0.0]])
-    assert np.allclose(c0.gap(x)[0], [0.0, 3.0 - (R_M - T / 2)])
-    c5 = CamContour.grown(R_M, A, T / 2, 0.5)
-    assert np.isclose(c5.a, R_M + 0.5 * (A - R_M))
-    assert np.isclose(Ellipse(c5.a, c5.b, R_M).perimeter(), 2 * np.pi * R_M, rtol=1e-13)
+def _perimeter_by_trapezoid(a: float, b: float, n: int = 4096) -> float:
+    """Perimeter of the ellipse (b sin τ, a cos τ) by the trapezoidal rule on its periodic speed
+    √(a² sin² τ + b² cos² τ): exponentially convergent for a smooth periodic integrand (n = 4096
+    is at round-off for b/a ≈ 0.98), and independent of scipy's elliptic integrals."""
+    tau = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+    return float(np.mean(np.hypot(a * np.sin(tau), b * np.cos(tau))) * 2 * np.pi)
+
+
+@pytest.mark.parametrize("lam", [0.0, 0.25, 0.5, 1.0])
+def test_cam_growth_law(lam):
+    """The cam at growth λ is the inward parallel curve at t/2 of an inextensible ellipse with
+    a_λ − r_m = λ(a − r_m): the cam surface lies at r_m + λ(a − r_m) − t/2 on the major axis (its gap
+    is 0 there), and the neutral ellipse it offsets has the perimeter 2πr_m (checked by an
+    independent quadrature, to 1e-12: the root-finding tolerance of the minor axis is 1e-16·a)."""
+    c = CamContour.grown(R_M, A, T / 2, lam)
+    major = R_M + lam * (A - R_M) - T / 2
+    x = np.array([[0.0, 0.0], [major, -major]])
+    assert np.abs(c.gap(x)[0]).max() < 1e-12
+    assert abs(_perimeter_by_trapezoid(c.a, c.b) / (2 * np.pi * R_M) - 1) < 1e-12
+    # the minor axis of the cam: the curve's own minor radius b_λ minus the offset, gap 0 there
+    xm = np.array([[c.b - T / 2, -(c.b - T / 2)], [0.0, 0.0]])
+    assert np.abs(c.gap(xm)[0]).max() < 1e-12
+
+
+def test_cam_from_any_curve_is_the_parallel_curve():
+    """CamContour.from_curve for a non-elliptic neutral curve (the case's cosine cam): points on the
+    neutral curve moved inward along its normal by t/2 have gap 0 (to 1e-10 mm, the foot-point Newton
+    tolerance scaled by the 25 mm radius), and points ±1 µm off that curve along the normal have gap
+    ±1 µm — the normal from finite differences of the curve, not from the cam's own code."""
+    case = load_case(ROOT / "cases" / "dca160_cosine.toml")
+    curve = case.neutral
+    cam = CamContour.from_curve(curve, T / 2, 1.0)
+    phi = np.linspace(-np.pi, np.pi, 181)[:-1]
+    h = 1e-6
+
+    def P(p):
+        r = curve.radius(p)[0]
+        return np.stack([r * np.sin(p), r * np.cos(p)])
+
+    t = (P(phi + h) - P(phi - h)) / (2 * h)
+    t /= np.hypot(*t)
+    n_out = np.stack([t[1], -t[0]])            # outward normal of a curve traversed clockwise
+    if np.mean(np.sum(n_out * P(phi), axis=0)) < 0:
+        n_out = -n_out
+    on = P(phi) - (T / 2) * n_out
+    assert np.abs(cam.gap(on)[0]).max() < 1e-10
+    for d in (1e-3, -1e-3):
+        assert np.abs(cam.gap(on + d * n_out)[0] - d).max() < 1e-10
 
 
 def test_toothless_ring_assembled_on_cam():
     """A plain ring (the FS rim, r_m ± t/2) pushed out by the growing cam: forces balance (the
-    contact resultant and moment vanish, as do the reactions of the held mean motions), the ring
+    contact resultant and moment vanish by the cam's symmetry), the ring
     follows the cam where it carries pressure (|gap| ≤ 0.05 µm there), it lifts off near the minor
     axis, and the contact pattern has the cam's two-fold symmetry."""
     E = 206000.0
@@ -86,7 +131,6 @@ def test_toothless_ring_assembled_on_cam():
     # translation) is a round-off-to-discretisation-size residue, measured 4e-6·F
     assert np.hypot(*pair.force_vector(st)) < 1e-4 * F
     assert abs(pair.torque(st)) < 1e-4 * F * R_M
-    assert max(abs(v) for v in pr.reaction_rows().values()) < 1e-4 * F * R_M
     loaded = st.p > 1e-3 * st.p.max()
     assert np.abs(st.g[loaded]).max() <= 0.05e-3
     ang = np.degrees(np.arctan2(st.x[0], st.x[1]))  # from +Y (major axis)

@@ -63,8 +63,6 @@ def test_hertz_cylinder_on_rigid_flat_plane_stress():
     c = np.abs(x) <= 0.8 * a
     ph = p0 * np.sqrt(1 - x[c] ** 2 / a**2)
     assert np.abs(p[c] / ph - 1).max() < 0.05
-    # the vertical force balances the reaction on the prescribed top
-    assert abs(pair.force_vector(st)[1] - P) < 1e-9 * P
     b_h, p0_h = line_contact(P, R, e_star_plane_stress(E, math.inf))   # fem/hertz.py, the same closed form
     assert abs(b_h / a - 1) < 1e-12 and abs(p0_h / p0 - 1) < 1e-12 and abs(p.max() / p0_h - 1) < 0.03
     vm = von_mises(nodal_stress(m, {"disc": Material(E, NU)}, pr.u()))
@@ -104,7 +102,7 @@ def test_hertz_small_round_needs_the_pressure_error_check():
 def test_shrink_fit_two_rings_deformable_master():
     """Inner ring 10–15.05 mm (E = 100 GPa, ν = 0.25) in an outer ring 15–25 mm (206 GPa, 0.3):
     radial interference δ = 0.05 mm on non-matching meshes. Lamé: δ = p·b[(1/E_o)((c²+b²)/(c²−b²)+ν_o)
-    + (1/E_i)((b²+a²)/(b²−a²)−ν_i)]. Pressure within 1 % at every slave point; forces balance."""
+    + (1/E_i)((b²+a²)/(b²−a²)−ν_i)]. Pressure within 1 % at every slave point; the resultant vanishes."""
     a, b, c, d = 10.0, 15.0, 25.0, 0.05
     m = meshes.two_rings(a, b, b + d, c, 1.0, 0.3)
     mats = {"outer": Material(206000.0, 0.3), "inner": Material(100000.0, 0.25)}
@@ -124,9 +122,10 @@ def test_shrink_fit_two_rings_deformable_master():
     assert np.abs(st.p / pex - 1).max() < 0.01
     assert pair.penetration(st) <= 0.05e-3
     assert pair.open_pressure(st) <= 0.05e-3     # complementarity: no pressure on an open gap
+    # the axisymmetric answer on two unstructured meshes: the slave's contact resultant vanishes by
+    # symmetry, not by equilibrium (no reaction is compared: that would follow from the residual)
     F = pair.force_vector(st)
     assert np.hypot(*F) < 1e-5 * pex * 2 * np.pi * bb
-    assert max(abs(v) for v in pr.reaction_rows().values()) < 1e-5 * pex * 2 * np.pi * bb
 
 
 def test_insertion_rule_excludes_nodes_that_start_inside():

@@ -43,9 +43,9 @@ def test_coarse_dca160_matches_golden(tmp_path):
     new = run_coarse(tmp_path, with_fea=with_fea)
     diff = differences(golden, new)
     assert not diff, "\n".join(diff)
-    if with_fea:  # the invariants behind the residual metrics, for both designs
+    if with_fea:  # the solver's stated bounds (not implied by a small residual), both designs
         for d in ("precise", "approximate"):
-            assert new[d]["torque_balance_rel"] < 1e-3 and new[d]["max_penetration_um"] <= 0.05
+            assert new[d]["max_penetration_um"] <= 0.05
             (f,) = (tmp_path / "results").glob(f"*/{d}/fea/summary.json")
             for step in ("assembly", "load"):   # the flanks' pressure-error bound, fea.pressure_rtol
                 assert json.loads(f.read_text())["steps"][step]["metrics"]["flank_pressure_error"] <= 0.01
