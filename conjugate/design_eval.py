@@ -8,8 +8,8 @@ with the expensive parts replaced by equivalents that give the same numbers:
   test; the seeding grids are settings, ``[optimise] n_flank / n_wg``);
 - fit: the "clearance" fit of :func:`conjugate.arcfit.fit_flank` with closed-form Jacobians
   (:func:`clearance_fit`, the same optimum);
-- tooth space: :class:`conjugate.toothspace.CSToothSpace` with the tip-circle scan vectorised
-  (:func:`tip_radius`, the same grid and bisection as ``toothspace.tip_radius``);
+- tooth space: :meth:`conjugate.toothspace.CSToothSpace.from_case` (its tip-circle scan is
+  vectorised);
 - backlash: :mod:`conjugate.backlash_sector` over the engagement sector only (statistics), and
   the continuous minimum over a quarter cycle φ1 ∈ [0°, 90°] (interference anywhere on the cycle,
   by symmetry) and near the minor axis (tip clearance), with the FS root fillets and root land in
@@ -34,7 +34,7 @@ from .backlash_sector import SectorGap, engaged_backlash, quarter_check, two_spa
 from .distance import Chain
 from .fastkin import solve_precise
 from .manufacture import ToothBlank
-from .toothspace import CSToothSpace, _tip_end_margin
+from .toothspace import CSToothSpace
 
 MINOR_WINDOW_DEG = 10.0   # tip clearance: teeth within ±10° of the minor axis (as fem's tip_clearance)
 
@@ -51,63 +51,6 @@ class EvalSettings:
     root_fillet_max: float = 0.127       # mm: the root fillet is the largest ≤ this that keeps min_root_land
     min_root_land: float = 0.03175       # mm
     tip_round: float = 0.03175           # mm (the design's tip round)
-
-
-# ---------------------------------------------------------------------------- tooth space
-def _margins(fit, zc: int, R: np.ndarray, f: float) -> np.ndarray:
-    """Vectorised ``toothspace._tip_end_margin`` over tip-circle radii R."""
-    Cv = fit.Cv
-    r1, r2 = R + f, fit.rho_v - f
-    d = float(np.hypot(*Cv))
-    e = Cv / d
-    a = (r1**2 - r2**2 + d**2) / (2 * d)
-    h2 = r1**2 - a**2
-    ok = (d <= r1 + r2) & (d >= np.abs(r1 - r2)) & (h2 >= 0)
-    h = np.sqrt(np.maximum(h2, 0.0))
-    perp = np.array([-e[1], e[0]])
-    m = a[:, None] * e[None, :]
-    c1, c2 = m + h[:, None] * perp, m - h[:, None] * perp
-    a_near = math.atan2(fit.V[1] - Cv[1], fit.V[0] - Cv[0])
-
-    def dist(c):
-        ang = np.arctan2(c[:, 1] - Cv[1], c[:, 0] - Cv[0])
-        return np.abs((ang - a_near + np.pi) % (2 * np.pi) - np.pi)
-
-    best = np.where((dist(c1) <= dist(c2))[:, None], c1, c2)
-    on = R[:, None] * best / np.linalg.norm(best, axis=1)[:, None]
-    marg = np.arctan2(on[:, 1], on[:, 0]) - (math.pi / 2 - math.pi / zc)
-    return np.where(ok, marg, -np.inf)
-
-
-def tip_radius(fit, zc: int, r_nominal: float, f: float) -> float:
-    """``toothspace.tip_radius`` with its 4000-radius scan vectorised (same grid, same bisection)."""
-    if _tip_end_margin(fit, zc, r_nominal, f) > 0:
-        return r_nominal
-    lo = max(r_nominal, float(np.linalg.norm(fit.Cv)) - fit.rho_v)
-    grid = lo + np.linspace(0.0, 2 * fit.rho_v, 4001)[1:]
-    m = _margins(fit, zc, grid, f)
-    ok = np.nonzero(m > 0)[0]
-    if len(ok) == 0:
-        raise ValueError("no CS tip circle fits: the convex arc never ends inside the CS tooth")
-    i = ok[0]
-    a, b = (grid[i - 1] if i else lo), grid[i]
-    for _ in range(200):
-        mid = 0.5 * (a + b)
-        a, b = (a, mid) if _tip_end_margin(fit, zc, mid, f) > 0 else (mid, b)
-        if b - a < 1e-12:
-            break
-    return float(b)
-
-
-def tooth_space(case, fit, method: str = "precise") -> CSToothSpace:
-    """``CSToothSpace.from_case`` with the fast :func:`tip_radius`."""
-    from .dca import DCAFlank
-
-    fl = DCAFlank.from_case(case)
-    c, f, zc = case.cs_profile.c_tip, case.cs_profile.fillet, case.gear.zc
-    r_tip = tip_radius(fit, zc, case.a + fl.y_root + c, f)
-    return CSToothSpace(fit=fit, zc=zc, r_bottom=case.a + fl.y_tip + c, r_tip=r_tip, fillet=f, method=method,
-                        case_name=case.name)
 
 
 # ---------------------------------------------------------------------------- fit
@@ -395,7 +338,7 @@ def evaluate(case, st: EvalSettings = EvalSettings()) -> Evaluation:
         ev.seconds["fit"] = time.perf_counter() - t
 
         step, t = "tooth_space", time.perf_counter()
-        ts = tooth_space(case, fr.fit)
+        ts = CSToothSpace.from_case(case, fr.fit, "precise")
         ev.fit["r_tip_mm"], ev.fit["r_bottom_mm"] = ts.r_tip, ts.r_bottom
         ev.seconds["tooth_space"] = time.perf_counter() - t
 

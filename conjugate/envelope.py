@@ -194,13 +194,22 @@ class Cover:
         return np.where(far, df, dn), np.where(far, xf, xn)
 
 
-def _zoom_max(fun, lo: np.ndarray, hi: np.ndarray, tol: float = 1e-12, n: int = 17, maxlev: int = 40):
+FEW_LANES = 4   # lanes up to which a call's cost is its fixed overhead, not its points
+
+
+def _zoom_max(fun, lo: np.ndarray, hi: np.ndarray, tol: float = 1e-12, n: int | None = None,
+              maxlev: int = 40):
     """Vectorised maximisation of fun(x) on [lo, hi] by successive grid zooming.
 
     Each level evaluates n points per lane in one call and keeps the two cells around the
     best one (interval ÷ (n − 1)/2 per level); robust for the piecewise-smooth, locally
-    unimodal depth function and far cheaper in calls than golden section. Returns (x, f).
+    unimodal depth function and far cheaper in calls than golden section. ``n`` None: 17 points
+    per level (÷ 8) for many lanes, where the points cost; 65 (÷ 32, 5–6 levels instead of 8–10)
+    for up to FEW_LANES lanes (the root-locating calls), where the per-call overhead does.
+    Returns (x, f).
     """
+    if n is None:
+        n = 65 if len(lo) <= FEW_LANES else 17
     a, b = lo.astype(float).copy(), hi.astype(float).copy()
     t = np.linspace(0.0, 1.0, n)
     rows = np.arange(len(a))

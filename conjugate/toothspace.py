@@ -83,6 +83,33 @@ def _tip_end_margin(fit: FlankFit, zc: int, R: float, f: float) -> float:
     return _ang(on_circle) - (math.pi / 2 - math.pi / zc)
 
 
+def _tip_end_margins(fit: FlankFit, zc: int, R: np.ndarray, f: float) -> np.ndarray:
+    """:func:`_tip_end_margin` for an array of tip-circle radii R (mm) in one vectorised pass: the
+    tip fillet circle (radius f, externally tangent to the circle R, internally to the convex arc)
+    by the two-circle intersection of its centre; −inf where there is none."""
+    Cv = fit.Cv
+    r1, r2 = R + f, fit.rho_v - f
+    d = float(np.hypot(*Cv))
+    e = Cv / d
+    a = (r1**2 - r2**2 + d**2) / (2 * d)
+    h2 = r1**2 - a**2
+    ok = (d <= r1 + r2) & (d >= np.abs(r1 - r2)) & (h2 >= 0)
+    h = np.sqrt(np.maximum(h2, 0.0))
+    perp = np.array([-e[1], e[0]])
+    m = a[:, None] * e[None, :]
+    c1, c2 = m + h[:, None] * perp, m - h[:, None] * perp
+    a_near = math.atan2(fit.V[1] - Cv[1], fit.V[0] - Cv[0])
+
+    def dist(c):
+        ang = np.arctan2(c[:, 1] - Cv[1], c[:, 0] - Cv[0])
+        return np.abs((ang - a_near + np.pi) % (2 * np.pi) - np.pi)
+
+    best = np.where((dist(c1) <= dist(c2))[:, None], c1, c2)
+    on = R[:, None] * best / np.linalg.norm(best, axis=1)[:, None]
+    marg = np.arctan2(on[:, 1], on[:, 0]) - (math.pi / 2 - math.pi / zc)
+    return np.where(ok, marg, -np.inf)
+
+
 def tip_radius(fit: FlankFit, zc: int, r_nominal: float, f: float) -> float:
     """CS tip-circle radius: the nominal one (clearance c_tip) if the convex arc reaches it inside
     the tooth; otherwise the smallest larger radius at which the tip fillet still ends inside the
@@ -95,7 +122,7 @@ def tip_radius(fit: FlankFit, zc: int, r_nominal: float, f: float) -> float:
         return r_nominal
     lo = max(r_nominal, float(np.linalg.norm(fit.Cv)) - fit.rho_v)
     grid = lo + np.linspace(0.0, 2 * fit.rho_v, 4001)[1:]
-    m = np.array([_tip_end_margin(fit, zc, R, f) for R in grid])
+    m = _tip_end_margins(fit, zc, grid, f)
     ok = np.nonzero(m > 0)[0]
     if len(ok) == 0:
         raise ValueError("no CS tip circle fits: the convex arc never ends inside the CS tooth")

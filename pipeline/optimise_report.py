@@ -20,13 +20,13 @@ def _design_geometry(case, ev: dict):
     from conjugate.backlash import fs_tooth_pieces
     from conjugate.backlash_sector import SectorGap, two_space_pieces
     from conjugate.dca import DCAFlank
-    from conjugate.design_eval import tooth_space
+    from conjugate.toothspace import CSToothSpace
     from conjugate.distance import Chain
     from conjugate.fastkin import precise_kinematics
     from conjugate.manufacture import ToothBlank
 
     fit = FlankFit.from_vector(ev["fit"]["vector"])
-    ts = tooth_space(case, fit)
+    ts = CSToothSpace.from_case(case, fit, "precise")
     rf = ev["mfg"]["root_fillet_mm"]
     fs = (ToothBlank.from_case(case).pieces_with_root(rf) if rf > 0 else fs_tooth_pieces(DCAFlank.from_case(case)))
     kin = precise_kinematics(case)

@@ -18,13 +18,12 @@ from conjugate.backlash import fs_tooth_pieces, statistics, tooth_poses
 from conjugate.backlash_sector import (SectorGap, engaged_backlash, lattice_step_deg, quarter_check,
                                        two_space_pieces)
 from conjugate.cs_profile import build_profile
-from conjugate.design_eval import (EvalSettings, deviation_jacobian, evaluate, fast_fit, tip_radius, tooth_space)
+from conjugate.design_eval import EvalSettings, deviation_jacobian, evaluate, fast_fit
 from conjugate.distance import Chain, chain_gap
 from conjugate.fastkin import TabulatedEllipse, precise_kinematics, solve_precise
 from conjugate.kinematics import Ellipse
 from conjugate.manufacture import ToothBlank
 from conjugate.solver import solve_flank
-from conjugate.toothspace import tip_radius as tip_radius_ref
 
 @pytest.fixture(scope="module")
 def case160(case160_sharp):
@@ -87,17 +86,6 @@ def test_fast_fit_equals_profile_stage(case160, solutions, precise_design):
     assert np.abs(ff.fit.vector() - fr.fit.vector()).max() / 1e-3 < 1e-4
     assert np.abs(ff.deviation_um - fr.deviation_um).max() < 1e-4
     assert ff.deviation_um.min() > -1e-6
-
-
-def test_tooth_space_equals_profile_stage(case160, precise_design):
-    """Vectorised tip-circle scan: the same tip radius (1e-12 mm) and chain as CSToothSpace.from_case."""
-    _, fr, ts = precise_design
-    ts2 = tooth_space(case160, fr.fit)
-    assert abs(ts2.r_tip - ts.r_tip) < 1e-12 and ts2.r_tip > case160.a  # fully rounded tip (dca160)
-    assert ts2.names == ts.names
-    for f in (0.5 * case160.cs_profile.fillet, case160.cs_profile.fillet):
-        r0 = case160.a + 0.275 + case160.cs_profile.c_tip
-        assert abs(tip_radius(fr.fit, 162, r0, f) - tip_radius_ref(fr.fit, 162, r0, f)) < 1e-12
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,7 @@ from casefile import load_case
 from conjugate.arcfit import FlankFit
 from conjugate.curves import Arc
 from conjugate.dca import DCAFlank
-from conjugate.toothspace import CSToothSpace
+from conjugate.toothspace import CSToothSpace, _tip_end_margin, _tip_end_margins
 
 CASE = load_case("cases/dca160.toml")
 # a flank like the fitted ones (results of the precise design, rounded)
@@ -115,3 +115,18 @@ def test_dxf_round_trip(tmp_path):
         assert len(got) == len(want)
         for w in want:
             assert any(np.allclose(np.array(g, float), np.array(w, float), atol=2e-9) for g in got)
+
+
+@pytest.mark.parametrize("fit", [FIT, FIT_REACH])
+def test_vectorised_tip_margins_equal_the_scalar_construction(fit):
+    """The tip-circle scan's vectorised margins (two-circle intersection) against the scalar one
+    (conjugate.plane.fillet_between, a different construction) on the scan's own 4000 radii: the
+    same existence (−inf where no fillet fits), the same sign, values to 1e-12 rad."""
+    f = CASE.cs_profile.fillet
+    R = float(np.linalg.norm(fit.Cv)) - fit.rho_v + np.linspace(0.0, 2 * fit.rho_v, 4001)[1:]
+    a = np.array([_tip_end_margin(fit, CASE.gear.zc, r, f) for r in R])
+    b = _tip_end_margins(fit, CASE.gear.zc, R, f)
+    fin = np.isfinite(a)
+    assert np.array_equal(fin, np.isfinite(b)) and fin.any() and (~fin).any()
+    assert np.array_equal(a > 0, b > 0) and (a > 0).any()
+    assert np.abs(a[fin] - b[fin]).max() < 1e-12
