@@ -479,20 +479,34 @@ class RoundedDCAFlank(DCAFlank):
         """Heights of the piece ends, tip → root (decreasing: every piece is single-valued in y)."""
         return self.point(self.breaks)[:, 1]
 
+    @cached_property
+    def _height_table(self) -> tuple[np.ndarray, ...]:
+        """Per piece, the coefficients of :meth:`_on_height`: x = A + S·root + B·(y − Y0) and
+        n_x = C + root / Q, root = √(max(P² − (y − cy)², 0)). An arc: A = its centre's x, S = ±1,
+        B = Y0 = C = 0, P = Q = its radius; the line: A = sp/2, B = −tan δ, Y0 = y_p, C = cos δ,
+        S = 0, P = 1, Q = ∞ (root finite and unused). The same operations as the piecewise formulas,
+        so the same bits."""
+        t = self._table
+        kind, c, r = np.asarray(t["kind"]), np.asarray(t["center"], float), np.asarray(t["radius"], float)
+        line = kind == 0
+        A = np.where(line, self.sp / 2.0, c[:, 0])
+        S = np.where(line, 0.0, np.where(kind > 0, 1.0, -1.0))
+        B = np.where(line, -math.tan(self.delta), 0.0)
+        Y0 = np.where(line, self.y_p, 0.0)
+        C = np.where(line, math.cos(self.delta), 0.0)
+        P = np.where(line, 1.0, r)
+        Q = np.where(line, np.inf, r)
+        cy = np.where(line, 0.0, c[:, 1])
+        return A, S, B, Y0, C, P, Q, cy
+
     def _on_height(self, y: np.ndarray):
         """(x, n_x) of the right flank at heights y, clamped to the flank's height range."""
         yb = self._ybreaks
         y = np.clip(np.asarray(y, dtype=float), yb[-1], yb[0])
-        t = self._table
         sg = np.clip(np.searchsorted(-yb, -y, side="left") - 1, 0, len(yb) - 2)
-        kind, c, r = t["kind"][sg], t["center"][sg], t["radius"][sg]
-        rr = np.where(kind == 0, 1.0, r)
-        root = np.sqrt(np.maximum(rr**2 - (y - c[..., 1]) ** 2, 0.0))
-        x_arc = c[..., 0] + np.where(kind > 0, 1.0, -1.0) * root
-        x_lin = self.sp / 2.0 - (y - self.y_p) * math.tan(self.delta)
-        x = np.where(kind == 0, x_lin, x_arc)
-        nx = np.where(kind == 0, math.cos(self.delta), root / rr)
-        return x, nx
+        A, S, B, Y0, C, P, Q, cy = (np.take(a, sg) for a in self._height_table)
+        root = np.sqrt(np.maximum(P**2 - (y - cy) ** 2, 0.0))
+        return A + S * root + B * (y - Y0), C + root / Q
 
     def half_width(self, y: np.ndarray) -> np.ndarray:
         """Right-flank x at height y over the flank's height range (mm); clamped outside."""

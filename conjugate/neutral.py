@@ -284,16 +284,18 @@ class Ellipse(NeutralCurve):
         s2 = np.sin(2 * phi)
         g = 1.0 + e2 * np.sin(phi) ** 2
         out = np.empty((order + 1,) + phi.shape)
-        out[0] = a * g**-0.5
+        gm05 = 1.0 / np.sqrt(g)            # the powers g^(−k−1/2) as products: no pow() per point
+        out[0] = a * gm05
         if order >= 1:
-            g1, gm15 = e2 * s2, g**-1.5
+            gi = gm05 * gm05
+            g1, gm15 = e2 * s2, gm05 * gi
             out[1] = -0.5 * a * gm15 * g1
         if order >= 2:
-            g2, gm25 = 2 * e2 * np.cos(2 * phi), g**-2.5
+            g2, gm25 = 2 * e2 * np.cos(2 * phi), gm15 * gi
             out[2] = 0.75 * a * gm25 * g1**2 - 0.5 * a * gm15 * g2
         if order >= 3:
             g3 = -4 * e2 * s2
-            out[3] = -1.875 * a * g**-3.5 * g1**3 + 2.25 * a * gm25 * g1 * g2 - 0.5 * a * gm15 * g3
+            out[3] = -1.875 * a * gm25 * gi * g1**3 + 2.25 * a * gm25 * g1 * g2 - 0.5 * a * gm15 * g3
         return out
 
     def arc_length(self, phi: np.ndarray, piece: int | None = None) -> np.ndarray:

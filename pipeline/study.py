@@ -330,7 +330,8 @@ def _cell(v):
 
 
 PLOT_METRICS = ("zone1_end_deg", "zone2_start_deg", "cs_rho_concave_mm", "cs_rho_convex_mm",
-                "backlash_mean_um", "backlash_max_um", "load_fs_vm_max_mpa", "root_stress_max_mpa",
+                "backlash_mean_um", "backlash_max_um", "load_fs_body_vm_max_mpa", "load_root_body_s1_max_mpa",
+                "main_root_s1_mean_mpa", "main_peak_pressure_cv", "most_loaded_share",
                 "most_loaded_root_stress_mpa", "loaded_pairs", "torsional_stiffness_nm_per_arcmin")
 
 
@@ -382,7 +383,8 @@ def plot_study(rows: list[dict], study: Study, outdir: Path) -> None:
 
 VARIANT_PANELS = (("backlash_mean_um", "backlash_max_um", "no-load backlash (µm): mean, max"),
                   ("cs_rho_concave_mm", "cs_rho_convex_mm", "fitted CS radii (mm): concave, convex"),
-                  ("load_fs_vm_max_mpa", "root_stress_max_mpa", "loaded FS (MPa): max von Mises, max root stress"),
+                  ("load_fs_body_vm_max_mpa", "load_root_body_s1_max_mpa",
+                   "loaded FS body, contact patches excluded (MPa): max von Mises, max root-fillet σ1"),
                   ("loaded_pairs", None, "loaded tooth pairs"))
 
 
