@@ -94,6 +94,17 @@ def _near_flank(tr: np.ndarray, q: np.ndarray, band_mm: float) -> np.ndarray:
     return tr[np.abs(tr[:, 0] - xi) < band_mm]
 
 
+def fit_input(res) -> tuple[np.ndarray, list]:
+    """What the profile stage fits, from an in-memory conjugate result (``conjugate.solver.solve``)
+    instead of ``cs_conjugate.csv``: the flank's points ordered bottom → tip and the edge breaks'
+    paths (:func:`split_edge_points`), the same arrays the stage reads back from the file."""
+    p = res.points()
+    q = np.column_stack([p["x2"], p["y2"]])
+    seg = np.array([res.flank.segment_names[int(s)] for s in p["segment"]], dtype=object)
+    order = np.argsort(-q[:, 1], kind="stable")
+    return split_edge_points(q[order], seg[order], np.degrees(p["phi1"])[order])
+
+
 def keep_out_points(case, method: str, q: np.ndarray, band_mm: float = 0.02) -> np.ndarray:
     """Tip-corner trace points near the flank: within ``band_mm`` of the conjugate points' y2 range
     and no further than ``band_mm`` in x2 from the nearest conjugate point's x2 (the rest is far

@@ -94,17 +94,16 @@ def bench_backlash(case_path: str) -> dict:
     """Profile and backlash stages per design: the arc fit and tooth space, and the full-cycle
     backlash computation (seconds)."""
     from conjugate.backlash_stage import precise_zones, run_design
-    from conjugate.cs_profile import build_profile
+    from conjugate.cs_profile import build_profile, fit_input
     from conjugate.solver import solve
 
     case = load_case(case_path)
     zones = precise_zones(case)
     out = {}
     for method in case.conjugate.methods:
-        p = solve(case, method).points()
-        q = np.column_stack([p["x2"], p["y2"]])
+        q, edge = fit_input(solve(case, method))
         t0 = time.perf_counter()
-        _, ts = build_profile(case, method, q)
+        _, ts = build_profile(case, method, q, edge)
         out[f"profile_fit_{method}_s"] = time.perf_counter() - t0
         _, _, dt = run_design(case, ts, zones)
         out[f"backlash_cycle_{method}_s"] = dt
@@ -120,13 +119,10 @@ def _tooth_space(case, method: str):
     try:
         return load_tooth_space(path, case, method), str(path)
     except (FileNotFoundError, ValueError):
-        from conjugate.cs_profile import build_profile
+        from conjugate.cs_profile import build_profile, fit_input
         from conjugate.solver import solve
 
-        pts = solve(case, method).points()
-        q = np.stack([pts["x2"], pts["y2"]], -1)
-        q = q[np.argsort(-q[:, 1], kind="stable")]
-        return build_profile(case, method, q)[1], "computed in-process"
+        return build_profile(case, method, *fit_input(solve(case, method)))[1], "computed in-process"
 
 
 def bench_mesh(case_path: str, levels: tuple[str, ...] = ("coarse", "default", "fine"),

@@ -201,15 +201,24 @@ def _dense_valid(res, per_step=8):
 
 @pytest.fixture(scope="module")
 def rounded_profile(rounded_case, rounded):
-    from conjugate.cs_profile import build_profile, split_edge_points
+    from conjugate.cs_profile import build_profile, fit_input
 
-    res = rounded["precise"]
-    p = res.points()
-    q = np.column_stack([p["x2"], p["y2"]])
-    seg = np.array(res.flank.segment_names, dtype=object)[p["segment"].astype(int)]
-    qf, edge = split_edge_points(q, seg, np.degrees(p["phi1"]))
+    qf, edge = fit_input(rounded["precise"])
     fr, ts = build_profile(rounded_case, "precise", qf, edge)
     return qf, edge, fr, ts
+
+
+def test_fit_input_is_what_the_profile_stage_reads(tmp_path, rounded, rounded_profile):
+    """The in-memory fit input (benchmarks, the Python API) equals the stage's: the conjugate stage's
+    cs_conjugate.csv read back and split (written with 15 significant digits, hence 1e-12 mm)."""
+    from conjugate.cs_profile import load_conjugate_points, split_edge_points
+    from conjugate.output import write_conjugate
+
+    write_conjugate(rounded["precise"], tmp_path, seconds=0.0)
+    q, edge = split_edge_points(*load_conjugate_points(tmp_path / "cs_conjugate.csv", with_segments=True))
+    qf, ef, _, _ = rounded_profile
+    assert q.shape == qf.shape and np.abs(q - qf).max() < 1e-12
+    assert len(edge) == len(ef) >= 1 and all(np.abs(a - b).max() < 1e-12 for a, b in zip(edge, ef))
 
 
 @pytest.mark.filterwarnings("ignore:clearance arc fit. SLSQP stalled")
