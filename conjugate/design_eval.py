@@ -21,6 +21,7 @@ says which step failed and why.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 import traceback
@@ -31,6 +32,7 @@ import numpy as np
 from .arcfit import fit_flank
 from .backlash import fs_tooth_pieces, statistics
 from .backlash_sector import SectorGap, engaged_backlash, quarter_check, two_space_pieces
+from .dca import DCAFlank
 from .distance import Chain
 from .fastkin import solve_precise
 from .manufacture import ToothBlank
@@ -295,16 +297,31 @@ def manufacturability(case, st: EvalSettings) -> dict:
     return out
 
 
+def as_designed(case, st: EvalSettings, root_fillet: float):
+    """``case`` with the tooth the search writes (``pipeline.optimise.design_raw``): the settings'
+    tip round and the chosen root fillet, floored to 1 nm as in the written case file."""
+    rf = math.floor(root_fillet * 1e6) / 1e6
+    return dataclasses.replace(case, dca=dataclasses.replace(case.dca, tip_round=st.tip_round, root_fillet=rf))
+
+
 def evaluate(case, st: EvalSettings = EvalSettings()) -> Evaluation:
-    """Evaluate the precise design of ``case`` (validated by the loader's geometric checks)."""
+    """Evaluate the precise design of ``case``'s DCA shape as the search writes it: its own tip round
+    and root fillet are replaced by ``st.tip_round`` and the fillet the manufacturability rule
+    chooses (:func:`as_designed`), so that the written case file re-evaluates to the same numbers.
+    The sharp shape, then the rounded tooth, are validated by the loader's geometric checks."""
     ev = Evaluation(ok=False)
     step = "geometry"
     t = time.perf_counter()
     try:
+        from casefile import CaseError
         from casefile.load import check_geometry
 
-        check_geometry(case)
+        check_geometry(dataclasses.replace(case, dca=dataclasses.replace(case.dca, tip_round=0.0, root_fillet=0.0)))
         ev.mfg = manufacturability(case, st)
+        case = as_designed(case, st, ev.mfg["root_fillet_mm"])
+        bad = DCAFlank.from_case(case).violation()      # the round's and the fillet's rules
+        if bad:
+            raise CaseError(*bad)
         ev.seconds["geometry"] = time.perf_counter() - t
 
         step, t = "conjugate", time.perf_counter()

@@ -384,7 +384,7 @@ def plot_study(rows: list[dict], study: Study, outdir: Path) -> None:
 VARIANT_PANELS = (("backlash_mean_um", "backlash_max_um", "no-load backlash (µm): mean, max"),
                   ("cs_rho_concave_mm", "cs_rho_convex_mm", "fitted CS radii (mm): concave, convex"),
                   ("load_fs_body_vm_max_mpa", "load_root_body_s1_max_mpa",
-                   "loaded FS body, contact patches excluded (MPa): max von Mises, max root-fillet σ1"),
+                   "FS body (MPa): max von Mises, root σ1"),
                   ("loaded_pairs", None, "loaded tooth pairs"))
 
 

@@ -230,9 +230,10 @@ def test_evaluate_reports_a_bad_design(case160):
 
 
 def test_evaluate_dca160(case160, solutions):
-    """One evaluation of dca160 at the optimiser's settings: the zones of the solver (1e-6°), the
-    coverage from them, a feasible backlash (≥ −1 nm), the 0.027 mm largest root fillet."""
-    ev = evaluate(case160, EvalSettings())
+    """One evaluation of dca160 at the optimiser's settings with the sharp tooth (tip_round 0, the
+    tooth of ``solutions``): the zones of the solver (1e-6°), the coverage from them, a feasible
+    backlash (≥ −1 nm), the 0.027 mm largest root fillet."""
+    ev = evaluate(case160, EvalSettings(tip_round=0.0))
     assert ev.ok
     ref = [z.phi1_deg for z in solutions["precise"].zones if z.flank == "right"]
     assert np.abs(np.array(ev.zones_phi1_deg) - np.array(ref)).max() < 1e-6
@@ -241,3 +242,19 @@ def test_evaluate_dca160(case160, solutions):
     assert ev.min_gap_um > -1e-3
     assert ev.mfg["root_fillet_max_fit_mm"] == pytest.approx(0.026875, abs=1e-6)
     assert ev.mfg["root_fillet_mm"] == 0.0    # no fillet leaves the default 0.1·m root land
+
+
+def test_evaluation_is_the_written_design(case160):
+    """The search evaluates the tooth it writes: the settings' tip round and the fillet the rule chose,
+    whatever the case's own tip_round and root_fillet say — dca160 with its 0.02 mm fillet evaluates
+    as dca160 with fillet 0 (the rule's choice, the default root land) and the settings' round, to the
+    bit, and differs from its own stage's tooth (the round in its zones)."""
+    import dataclasses
+
+    st = EvalSettings(tip_round=0.03)
+    a = evaluate(case160, st).to_dict()
+    designed = dataclasses.replace(case160, dca=dataclasses.replace(case160.dca, tip_round=0.03, root_fillet=0.0))
+    b = evaluate(designed, st).to_dict()
+    assert a["ok"] and a["zones_phi1_deg"] == b["zones_phi1_deg"] and a["min_gap_um"] == b["min_gap_um"]
+    sharp = evaluate(case160, EvalSettings(tip_round=0.0)).to_dict()
+    assert abs(sharp["zones_phi1_deg"][0][0] - a["zones_phi1_deg"][0][0]) > 0.05

@@ -42,8 +42,6 @@ def _write(tmp: Path, raw: dict) -> Path:
     return p
 
 
-@pytest.mark.xfail(strict=True, reason="since the rounded tooth entered the design evaluation the search ends "
-                   "0.35 um from dca160's sp (tolerance 0.01 um): not yet explained; strict, so a fix shows")
 def test_recovers_a_known_optimum(tmp_path, solutions):
     """dca160 with sp and ρa perturbed (+10 µm, +20 µm) and the objective "match dca160's precise
     zones" returns to dca160: both parameters within 0.01 µm (1000× below the perturbation; measured:
