@@ -70,6 +70,7 @@ class GearFEA:
     theta_col: int | None
     timings: dict
     excluded_at_insertion: int = 0
+    backlash_closed_rad: float = 0.0   # rigid CS rotation before the torque (close_backlash)
     mesh_path: Path | None = None   # its teeth.json (beside it) carries the FS tip points
 
     # ---------------------------------------------------------------- construction
@@ -152,9 +153,42 @@ class GearFEA:
         fq = np.zeros(pr.dofmap.nq)
         fq[self.theta_col] = T
         t0 = time.perf_counter()
+        self.backlash_closed_rad = self.close_backlash()
         recs = pr.run_step(Step("load", f.load_increments, apply=lambda t: t * fq))
         self.timings["load_s"] = time.perf_counter() - t0
         return recs
+
+    def close_backlash(self) -> float:
+        """Rotate the CS rigidly (small rotation about the origin) until its flanks touch the FS's,
+        when no flank node carries pressure after insertion (a CS with added backlash, e.g.
+        ``cs_profile.offset``): without it the first torque increment meets a CS held only by the
+        weak θ spring and jumps far past the first contact, and Newton does not recover from the
+        deep penetrations. The rotation is a zero-energy mode of the CS (no strain, K r = 0), so the
+        state stays in equilibrium; θ_cs then includes it, as the rig's lost motion would. The
+        angle is the smallest over the candidate nodes of gap / (closing rate), the rate by a
+        1 µrad difference of the weighted gaps (linear in θ to ~1e-12 mm). Returns it (rad; 0 when
+        a flank already carries load or nothing closes)."""
+        pr, fl = self.problem, self.flanks
+        st = fl.evaluate(pr.u())
+        ok = st.node_ok & np.isfinite(st.gn)
+        if not ok.any() or (st.pn[ok] > 0).any():
+            return 0.0
+        X = self.model.node_coords()
+        nodes = self.model.body_nodes("cs")
+        dofs = self.model.node_dofs(nodes)
+        r = np.zeros(self.model.ndof)
+        r[dofs[0]], r[dofs[1]] = -X[1, nodes], X[0, nodes]
+        T = pr.dofmap.T
+        mode = (T.T @ r) / np.asarray(T.multiply(T).sum(axis=0)).ravel().clip(min=1e-300)
+        h = 1e-6
+        st1 = fl.evaluate(pr.u(pr.q + h * mode))
+        rate = (st1.gn - st.gn) / h
+        closing = ok & np.isfinite(st1.gn) & (rate < 0)
+        if not closing.any():
+            return 0.0
+        theta = float(np.min(np.maximum(st.gn[closing], 0.0) / -rate[closing]))
+        pr.q = pr.q + theta * mode
+        return theta
 
     # ---------------------------------------------------------------- metrics
     def metrics(self, torque_nmm: float) -> tuple[dict, dict]:
@@ -231,6 +265,7 @@ class GearFEA:
             "cam_torque_on_fs_Nmm": self.cam.torque(st_cam),
             "cam_contact_arc_deg": float(self._cam_arc(st_cam)),
             "excluded_at_insertion": self.excluded_at_insertion,
+            "backlash_closed_rad": self.backlash_closed_rad,   # CS rotated to first contact before the torque
             **self._tip_hertz(force),
             **self._tip_zones(st_fl, Fq, ft, force),
             **contact_zones(model.mesh.facets[:, self.flanks.slave.facets], st_fl.p.max(axis=1) > 0,

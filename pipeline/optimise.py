@@ -381,6 +381,39 @@ def write_case(path: Path, raw: dict, header: str) -> Path:
     return write_text(path, "".join(f"# {ln}\n" if ln else "#\n" for ln in header.splitlines()) + body)
 
 
+MAX_VERIFIED = 30   # search-feasible designs re-evaluated, best first, until one passes verification
+
+
+def verify_best(problem: Problem, history: list, x_best, vs: EvalSettings, name: str):
+    """The written design: the search's best, re-evaluated at the verification settings (the case's
+    own grids, the backlash stage's sampling, a 0.05° continuous check). A constraint that is active
+    at the optimum (typically no interference, min gap = −interference_tol) can fail there by a
+    fraction of a nanometre that the search's coarser check did not see; then the next designs the
+    search found feasible, best score first (distinct after rounding to 1 nm), are verified in turn,
+    up to MAX_VERIFIED. Returns (x, x rounded, its verified evaluation, the rejected ones as
+    [{"x", "violations"}]); if none passes, the search's best and its (infeasible) verification,
+    which the report and the case file's description then say."""
+    m = problem.case.gear.m
+    order = [np.asarray(x_best, float)]
+    seen = {tuple(rounded(problem, x_best))}
+    for r in sorted((r for r in history if r.feasible), key=lambda r: r.j):
+        k = tuple(rounded(problem, r.x))
+        if k not in seen:
+            seen.add(k)
+            order.append(np.asarray(r.x, float))
+    rejected, first = [], None
+    for x in order[:MAX_VERIFIED]:
+        xr = rounded(problem, x)
+        v = evaluate(dataclasses.replace(problem.design(xr), name=name), vs).to_dict()
+        first = first or (x, xr, v)
+        if score(v, problem.opt, m)[1]:
+            return x, xr, v, rejected
+        rejected.append({"x": xr.tolist(), "violations": {k: c["violation"] for k, c in
+                                                          constraints(v, problem.opt, m).items()
+                                                          if c["violation"] > 0}})
+    return (*first, rejected)
+
+
 def optimise(case_path: str | Path, results_root: Path = ROOT / "results", cases_dir: Path = ROOT / "cases",
              as_name: str | None = None, scheduler: str | None = None, workers: int | None = None,
              serial: bool = False, progress: bool = True, client=None) -> dict:
@@ -408,13 +441,12 @@ def optimise(case_path: str | Path, results_root: Path = ROOT / "results", cases
     m = problem.case.gear.m
     start = ev.eval_of(problem.x0)
     best = ev.eval_of(sr["x"])
-    xr = rounded(problem, sr["x"])
     name = as_name or f"{problem.case.name}_opt"
     vs = verification_settings(problem)
-    best_case = problem.design(xr)
-    best_case = dataclasses.replace(best_case, name=name)
     t0 = time.perf_counter()
-    verified = evaluate(best_case, vs).to_dict()
+    x_sel, xr, verified, rejected = verify_best(problem, ev.history, sr["x"], vs, name)
+    best = ev.eval_of(x_sel)
+    j_search = score(best, problem.opt, m)[0]
     t_ver = time.perf_counter() - t0
     start_verified = evaluate(problem.design(problem.x0), vs).to_dict()
     jv, okv, rawv = score(verified, problem.opt, m)
@@ -437,9 +469,10 @@ def optimise(case_path: str | Path, results_root: Path = ROOT / "results", cases
         "fixed": problem.fixed, "start_params": problem.params(problem.x0), "best_params": problem.params(xr),
         "start": {"eval": start_verified, "score": score(start_verified, o, m)[0],
                   "constraints": constraints(start_verified, o, m)},
-        "best_search": {"eval": best, "score": sr["j"]},
+        "best_search": {"eval": best, "score": j_search},
         "best": {"eval": verified, "score": jv, "feasible": okv, "objective_value": rawv,
-                 "constraints": constraints(verified, o, m), "verify_seconds": t_ver},
+                 "constraints": constraints(verified, o, m), "verify_seconds": t_ver,
+                 "rejected_at_verification": rejected},
         "search": {"de": sr["de"], "polish": sr["polish"], "seconds": sr["seconds"],
                    "evaluations": len(hist), "computed": ev.n_computed, "from_cache": len(hist) - ev.n_computed,
                    "cache_entries_at_start": sr["cache"].loaded,

@@ -165,6 +165,12 @@ def markdown(report: dict) -> str:
         rs = s["constraints"].get(k, {})
         L.append(f"| {k} | ≥ {_fmt(r['limit'])} | {_fmt(rs.get('value'))} | {_fmt(r['value'])} | "
                  f"{'yes' if r['violation'] == 0 else 'NO'} |")
+    rej = b.get("rejected_at_verification") or []
+    if rej:
+        worst = {k: max(r["violations"].get(k, 0.0) for r in rej) for r in rej for k in r["violations"]}
+        L += ["", f"Verification rejected {len(rej)} design(s) the search had found feasible, best first "
+              f"(largest violations: {', '.join(f'{k} {_fmt(v)}' for k, v in worst.items())}); the written "
+              f"design is the next one, the best that passes."]
     sr = report["search"]
     L += ["", f"Search: {sr['evaluations']} evaluations ({sr['computed']} computed, {sr['from_cache']} from the "
           f"cache), {sr['seconds']:.0f} s; differential evolution {sr['de']['nit']} generations "
