@@ -144,8 +144,16 @@ def make_problem(raw: dict, source: str = "") -> Problem:
 
 
 # ----------------------------------------------------------------------------- objective
-def constraints(ev: dict, opt: Optimise, m: float) -> dict:
-    """Each constraint as (value, limit, normalised violation ≥ 0) from an evaluation dict."""
+SEARCH_GAP_MARGIN_UM = 2e-4   # the search's no-interference limit, tightened by its check's sampling error
+
+
+def constraints(ev: dict, opt: Optimise, m: float, gap_margin_um: float = 0.0) -> dict:
+    """Each constraint as (value, limit, normalised violation ≥ 0) from an evaluation dict.
+
+    ``gap_margin_um`` tightens the no-interference limit: the search uses SEARCH_GAP_MARGIN_UM, since
+    its continuous-minimum check (0.25° sampling, then refined) can miss up to ~7e-5 µm of the
+    verification's (0.05°; measured over the 30 best designs of the dca_mfg search, where the
+    constraint is active) and the written design must pass the verification's plain limit."""
     if not ev.get("ok"):
         return {}
     f = ev["mfg"]
@@ -154,7 +162,7 @@ def constraints(ev: dict, opt: Optimise, m: float) -> dict:
         "root_land_mm": (f["root_land_mm"], opt.min_root_land, m),
         "tip_thickness_mm": (f["tip_thickness_mm"], opt.min_tip_thickness, m),
         "tip_clearance_mm": (ev["tip_clearance_um"] * 1e-3, opt.min_tip_clearance, m),
-        "min_gap_um": (ev["min_gap_um"], -opt.max_interference_um, 1.0),
+        "min_gap_um": (ev["min_gap_um"], -opt.max_interference_um + gap_margin_um, 1.0),
     }
     if opt.tip_round > 0:
         rows["tip_flat_mm"] = (f["tip_flat_mm"], 0.0, m)
@@ -170,8 +178,9 @@ def zone_mismatch(zones: list, target: tuple) -> float:
     return math.sqrt(d) + 90.0 * abs(len(zones) - len(target))
 
 
-def score(ev: dict, opt: Optimise, m: float) -> tuple[float, bool, float]:
-    """(objective J to minimise, feasible, raw objective without penalty)."""
+def score(ev: dict, opt: Optimise, m: float, gap_margin_um: float = 0.0) -> tuple[float, bool, float]:
+    """(objective J to minimise, feasible, raw objective without penalty); ``gap_margin_um``: as in
+    :func:`constraints` (the search's scores use SEARCH_GAP_MARGIN_UM, the verification none)."""
     if not ev.get("ok"):
         return FAILED, False, math.nan
     spread = ev["backlash"]["std_um" if opt.backlash_spread == "std" else "range_um"]
@@ -184,7 +193,7 @@ def score(ev: dict, opt: Optimise, m: float) -> tuple[float, bool, float]:
         j = -opt.weight_contact * c / opt.contact_scale + opt.weight_backlash * spread / opt.backlash_scale_um
     else:
         j = zone_mismatch(ev["zones_phi1_deg"], opt.target_zones)
-    viol = sum(r["violation"] for r in constraints(ev, opt, m).values())
+    viol = sum(r["violation"] for r in constraints(ev, opt, m, gap_margin_um).values())
     if viol > 0:
         return PENALTY + viol, False, j
     return j, True, j
@@ -249,7 +258,7 @@ class Evaluator:
     compute_seconds: float = 0.0
 
     def _record(self, x, ev, cached):
-        j, ok, _ = score(ev, self.problem.opt, self.problem.case.gear.m)
+        j, ok, _ = score(ev, self.problem.opt, self.problem.case.gear.m, SEARCH_GAP_MARGIN_UM)
         self.history.append(Record(len(self.history), self.phase, [float(v) for v in x], j, ok, cached))
         if self.progress is not None:
             best = min((r.j for r in self.history), default=math.inf)
@@ -446,7 +455,7 @@ def optimise(case_path: str | Path, results_root: Path = ROOT / "results", cases
     t0 = time.perf_counter()
     x_sel, xr, verified, rejected = verify_best(problem, ev.history, sr["x"], vs, name)
     best = ev.eval_of(x_sel)
-    j_search = score(best, problem.opt, m)[0]
+    j_search = score(best, problem.opt, m, SEARCH_GAP_MARGIN_UM)[0]
     t_ver = time.perf_counter() - t0
     start_verified = evaluate(problem.design(problem.x0), vs).to_dict()
     jv, okv, rawv = score(verified, problem.opt, m)
