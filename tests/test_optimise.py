@@ -87,9 +87,6 @@ def mfg():
     return case, problem, ev
 
 
-@pytest.mark.xfail(strict=True, reason="dca_mfg was found with the tip round in the mesh only; with the round in "
-                   "every stage its min gap is -0.0014 um (limit -0.001): the shipped design must be searched "
-                   "again (docs/optimise.md); strict, so this turns into a failure once it passes")
 def test_dca_mfg_meets_every_constraint(mfg):
     """Every constraint of the default [optimise] section holds on dca_mfg, and each check is live:
     a limit raised just past the measured value makes the design infeasible."""
