@@ -272,7 +272,7 @@ def _locate_change(mesh, cover, u, x, i, valid, xcov, tol, xtol, connector=False
         far = False
         ga, gb = g(0.0), g(1.0)
     span = max(abs(w.dx), abs(w.du) / mesh.flank.length)
-    lam_tol = min(1e-3, xtol / span) if span > 0 else 1e-12   # λ to the zone-bound accuracy xtol in x or u
+    lam_tol = min(1e-3, xtol / span) if span > 0 else 1e-12   # λ to the zone-bound accuracy xtol (≤ 1e-3 of the step)
     kind = None
     if ga * gb < 0:
         lam = optimize.brentq(g, 0.0, 1.0, xtol=lam_tol, rtol=1e-15)
