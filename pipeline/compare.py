@@ -11,6 +11,8 @@ from pathlib import Path
 from casefile.cli import case_or_exit, stage_parser
 from casefile.output import provenance, save_figure, write_json, write_text
 
+from .claims import claims
+from .convergence import claim_status
 from .metrics import design_metrics
 
 # The paper's reported findings (spec/conjugate.md table, spec/fea_model.md "Paper's findings").
@@ -80,50 +82,9 @@ def compare(results: str | Path, case) -> dict:
                       "paper_approximate": paper[0] if paper else None,
                       "paper_precise": paper[1] if paper else None,
                       "paper_note": PAPER_TEXT.get(key, "")})
-    return {"case": case.name, "rows": table, "claims": claims(rows), "designs": rows,
+    return {"case": case.name, "rows": table, "claims": claims(rows, claim_status(results, case)),
+            "designs": rows,
             "provenance": provenance(case)}
-
-
-def claims(rows: dict) -> list[dict]:
-    """The paper's three claims, each with its metric for both designs and a verdict.
-
-    1. max FS body von Mises (contact patches excluded) ≈ 40 % lower in the precise design: agrees if
-       it is 20–60 % lower, "direction only" if lower by less or more, else disagrees;
-    2. root-fillet σ1 of the main load-bearing teeth 10–15 MPa lower: agrees if 5–25 MPa lower;
-    3. contact stress more uniform: agrees if the CV of the main pairs' peak pressures is lower
-       (the number of loaded pairs is reported beside it; the paper: 6–7 pairs, precise).
-
-    The mesh-convergence status of a metric is not known from one run (``cases/studies/
-    mesh_convergence.toml`` measures it): "not assessed" unless the rows carry it.
-    """
-    a, p = rows.get("approximate", {}), rows.get("precise", {})
-
-    def verdict(key, test):
-        x, y = a.get(key), p.get(key)
-        if x is None or y is None:
-            return x, y, "not computed"
-        return x, y, test(x, y)
-
-    def c1(x, y):
-        r = (x - y) / x if x else 0.0
-        return "agrees" if 0.2 <= r <= 0.6 else ("direction only" if r > 0 else "disagrees")
-
-    def c2(x, y):
-        d = x - y
-        return "agrees" if 5.0 <= d <= 25.0 else ("direction only" if d > 0 else "disagrees")
-
-    out = []
-    for key, claim, test in (
-            ("load_fs_body_vm_max_mpa", "the precise design lowers the FS body von Mises by ≈ 40 %", c1),
-            ("main_root_s1_mean_mpa", "the precise design lowers the root-fillet stress of the main "
-                                      "load-bearing teeth by 10–15 MPa", c2),
-            ("main_peak_pressure_cv", "the precise design's contact stress is more uniform",
-             lambda x, y: "agrees" if y < x else "disagrees")):
-        x, y, v = verdict(key, test)
-        out.append({"metric": key, "paper": claim, "approximate": x, "precise": y, "verdict": v,
-                    "convergence": p.get(key + "_convergence", "not assessed")})
-    out[2]["loaded_pairs"] = {"approximate": a.get("loaded_pairs"), "precise": p.get("loaded_pairs")}
-    return out
 
 
 def _fmt(v) -> str:

@@ -7,6 +7,13 @@ to tooth around the cam, so the root stress is reported two ways: at each mesh's
 pair, and at one fixed pair (the finest mesh's most loaded), which is the well-posed convergence
 measure. Pairs k and k + z/2 are averaged (180° symmetry), as in :mod:`pipeline.metrics`.
 
+The paper's three claims (:mod:`pipeline.claims`) are judged at every level too: a claim's metric is
+converged when its verdict is the same on the default and the fine mesh and each design's metric
+changes by ≤ 5 % from default to fine (CLAIM_CRITERION: the claims are about differences of 10–40 %,
+so a 5 % mesh error cannot produce or hide one; the verdict test says whether it did).
+:func:`claim_status` hands that status to the comparison of the study's base case, if the case
+has not changed since the study ran.
+
 ``python -m pipeline.convergence NAME`` writes ``results/studies/NAME/convergence.{json,md}``;
 :func:`pipeline.study.run_study` calls it when ``mesh.level`` is the only varied parameter.
 """
@@ -18,14 +25,19 @@ import math
 from pathlib import Path
 from typing import Any
 
+import hashlib
+
 from casefile.output import write_json, write_text
+from casefile.schema import case_to_dict
 
 from fem.hertz import tip_round_contacts
 
-from .metrics import most_loaded_pair, pair_mean
+from .claims import CLAIM_KEYS, claims
+from .metrics import fea_metrics, most_loaded_pair, pair_mean
 
 LEVEL_ORDER = ("coarse", "default", "fine")
 CRITERION = 0.02  # default → fine, relative
+CLAIM_CRITERION = 0.05  # default → fine, relative, of each claim's metric (module docstring)
 
 
 def hertz_half_width_um(force_n: float, peak_mpa: float, face_width_mm: float) -> float:
@@ -60,6 +72,7 @@ def level_row(summary: dict, h_flank_mm: float | None = None) -> dict[str, Any]:
     if rt and fea:   # from the pair forces: summaries written before fem reported it have none
         e_cs = fea["E_cs"] if fea.get("cs_model", "elastic") == "elastic" else math.inf
         hertz = tip_round_contacts([max(f)], bw, rt, fea["E_fs"], e_cs)[0]
+    m = fea_metrics(summary)
     return {"dofs": summary["model"]["mesh_stats"]["dofs"],
             "h_flank_um": 1e3 * h_flank_mm if h_flank_mm else None,
             "fs_vm_max_mpa": d["fs_max_von_mises"]["von_mises_MPa"],
@@ -84,6 +97,8 @@ def level_row(summary: dict, h_flank_mm: float | None = None) -> dict[str, Any]:
                                      if "force_unresolved_share" in d["contact"] else None),
             "loaded_pairs": d["contact"]["loaded_pairs"],
             "stiffness_nm_per_arcmin": summary["steps"]["load"]["metrics"]["torsional_stiffness_nm_per_arcmin"],
+            "main_teeth_n": m.get("main_teeth_n"),
+            **{k: m.get(k) for k in CLAIM_KEYS},
             "_root_s1": s1,
             "seconds": summary["timings_s"]["total_s"],
             "code_version": summary.get("code_version")}
@@ -110,7 +125,8 @@ def convergence(rows: dict[str, dict[str, dict]]) -> dict[str, Any]:
             changes[f"{a}->{b}"] = {k: table[b][k] / table[a][k] - 1.0 for k in
                                     ("fs_vm_max_mpa", "root_vm_max_mpa", "root_s1_max_mpa",
                                      "most_loaded_root_s1_mpa",
-                                     "root_s1_fixed_pair_mpa", "peak_pressure_mpa", "stiffness_nm_per_arcmin")
+                                     "root_s1_fixed_pair_mpa", "peak_pressure_mpa", "stiffness_nm_per_arcmin",
+                                     *CLAIM_KEYS)
                                     if table[a].get(k) and table[b].get(k) is not None}
         verdict = None
         if "default->fine" in changes:
@@ -120,7 +136,73 @@ def convergence(rows: dict[str, dict[str, dict]]) -> dict[str, Any]:
                        "root_stress_most_loaded_fixed_pair": abs(c["root_s1_fixed_pair_mpa"]) <= CRITERION}
         out["designs"][design] = {"fixed_pair_tooth": ref_tooth, "levels": table, "changes": changes,
                                   "meets_criterion": verdict}
+    if {"approximate", "precise"} <= set(rows):
+        out["claims"] = claim_convergence(rows)
     return out
+
+
+def claim_convergence(rows: dict[str, dict[str, dict]]) -> dict[str, dict]:
+    """Per claim metric: its verdict at every level both designs ran, each design's relative change
+    default → fine, and the status string the comparison shows (module docstring)."""
+    a, p = rows["approximate"], rows["precise"]
+    levels = [lv for lv in LEVEL_ORDER if lv in a and lv in p]
+    per_level = {lv: {c["metric"]: c["verdict"] for c in claims({"approximate": a[lv], "precise": p[lv]})}
+                 for lv in levels}
+    out = {}
+    for key in CLAIM_KEYS:
+        verdicts = {lv: per_level[lv][key] for lv in levels}
+        change = {}
+        if "default" in levels and "fine" in levels:
+            for design, r in (("approximate", a), ("precise", p)):
+                x, y = r["default"].get(key), r["fine"].get(key)
+                change[design] = (y / x - 1.0) if x and y is not None else None
+        if len(change) < 2 or None in change.values():
+            status = "not assessed (needs the default and fine levels of both designs)"
+        else:
+            moves = ", ".join(f"{d} {100 * c:+.1f} %" for d, c in change.items())
+            same = verdicts["default"] == verdicts["fine"]
+            small = all(abs(c) <= CLAIM_CRITERION for c in change.values())
+            if same and small:
+                status = f"converged (default → fine: {moves}; verdict {verdicts['fine']!r} on both)"
+            elif same:
+                status = (f"verdict stable, metric not converged (default → fine: {moves} > "
+                          f"{100 * CLAIM_CRITERION:g} %)")
+            else:
+                status = (f"not converged: verdict {verdicts['default']!r} on default, "
+                          f"{verdicts['fine']!r} on fine ({moves})")
+        out[key] = {"verdicts": verdicts, "change_default_fine": change, "status": status}
+    return out
+
+
+def case_key(case: dict, varied: list[str]) -> str:
+    """Hash of a resolved case (``case_to_dict``) without its name, description and the keys a study
+    varies: equal for a study's variants and for the base case they came from, if it has not changed."""
+    c = json.loads(json.dumps(case))
+    for k in ("name", "description"):
+        c.pop(k, None)
+    for dotted in varied:
+        *path, last = dotted.split(".")
+        d = c
+        for part in path:
+            d = d.get(part, {})
+        d.pop(last, None)
+    blob = json.dumps(c, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def claim_status(results_root: str | Path, case) -> dict[str, str]:
+    """Mesh-convergence status of each claim metric for ``case``, from a mesh-level study of it under
+    ``results_root/studies`` (``convergence.json`` with its ``base`` and ``case_key``). Empty when
+    no such study ran; each metric says so when the study ran on a different version of the case."""
+    for f in sorted(Path(results_root).glob("studies/*/convergence.json")):
+        conv = json.loads(f.read_text())
+        if conv.get("base") != case.name or "claims" not in conv:
+            continue
+        if conv.get("case_key") != case_key(case_to_dict(case), conv.get("varied", [])):
+            return {k: f"not assessed (study {f.parent.name} ran on another version of {case.name})"
+                    for k in CLAIM_KEYS}
+        return {k: f"{c['status']} [study {f.parent.name}]" for k, c in conv["claims"].items()}
+    return {}
 
 
 # (key of level_row, label, format) of the markdown table
@@ -146,6 +228,10 @@ TABLE_ROWS = (
     ("contact_zones_unresolved", "  of them unresolved (< 10 facets)", "{}"),
     ("force_unresolved_pct", "  share of the tooth force they carry (%)", "{:.1f}"),
     ("loaded_pairs", "loaded pairs", "{}"),
+    ("load_fs_body_vm_max_mpa", "FS body max von Mises, contact patches excluded (MPa)", "{:.1f}"),
+    ("main_teeth_n", "main load-bearing teeth (80 % of the force)", "{}"),
+    ("main_root_s1_mean_mpa", "mean root σ1 of the main teeth (MPa)", "{:.1f}"),
+    ("main_peak_pressure_cv", "CV of the main pairs' peak pressures", "{:.3f}"),
     ("stiffness_nm_per_arcmin", "torsional stiffness (N·m/arcmin)", "{:.2f}"),
     ("seconds", "FEA wall time (s)", "{:.0f}"),
     ("code_version", "code version of the run", "`{}`"),
@@ -158,6 +244,14 @@ def _fmt(fmt: str, v) -> str:
 
 def markdown(conv: dict) -> str:
     lines = [f"Criterion: {conv['criterion']}.", ""]
+    if conv.get("claims"):
+        levels = list(next(iter(conv["claims"].values()))["verdicts"])
+        lines += ["### The paper's claims on every mesh", "",
+                  "| claim metric | " + " | ".join(f"verdict ({lv})" for lv in levels) + " | status |",
+                  "|---|" + "---|" * (len(levels) + 1)]
+        for key, c in conv["claims"].items():
+            lines.append(f"| `{key}` | " + " | ".join(c["verdicts"][lv] for lv in levels) + f" | {c['status']} |")
+        lines.append("")
     for design, d in conv["designs"].items():
         levels = list(d["levels"])
         lines += [f"### {design} (fixed pair: tooth {d['fixed_pair_tooth']} and its opposite)", "",
@@ -179,14 +273,20 @@ def from_study(study_dir: Path, results_root: Path) -> dict:
     """Read a finished mesh-level study (``study.json`` and the variants' cached summaries)."""
     st = json.loads((study_dir / "study.json").read_text())
     rows: dict[str, dict[str, dict]] = {}
+    keys = set()
     for v in st["variants"]:
         level = v["overrides"].get("mesh.level")
         vdir = results_root / "studies" / "cache" / v["key"] / "results"
         for f in sorted(vdir.glob("*/*/fea/summary.json")):
             q = f.parent.parent / "mesh" / "quality.json"
             h = json.loads(q.read_text()).get("sizes_mm", {}).get("h_flank") if q.is_file() else None
-            rows.setdefault(f.parent.parent.name, {})[level] = level_row(json.loads(f.read_text()), h)
-    return convergence(rows)
+            summary = json.loads(f.read_text())
+            rows.setdefault(f.parent.parent.name, {})[level] = level_row(summary, h)
+            keys.add(case_key(summary["case"], st.get("varied", [])))
+    conv = convergence(rows)
+    conv.update(base=st.get("base"), varied=st.get("varied", []),
+                case_key=keys.pop() if len(keys) == 1 else None)   # None: the variants differ beyond `varied`
+    return conv
 
 
 def write(study_dir: Path, results_root: Path) -> dict:
