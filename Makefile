@@ -59,8 +59,10 @@ optimise: $(STAMP)
 	  $(if $(workers),--workers $(workers))
 
 # ---------------------------------------------------------------- tests, benchmarks
+# two pytest workers (pytest-xdist) on the 2-core reference machine; `make test jobs=1` runs serially
+jobs ?= 2
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q $(if $(filter-out 1,$(jobs)),-n $(jobs))
 
 bench: $(STAMP)
 	$(PY) -m pipeline.bench --case $(CASEFILE)

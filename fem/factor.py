@@ -140,7 +140,8 @@ class Cholesky:
         self._pt = np.zeros(64, dtype=np.int64)
         ip = np.zeros(64, dtype=np.int32)
         ip[0] = 1      # user-supplied iparm
-        ip[1] = 0      # minimum-degree ordering (faster than METIS on these 2D meshes)
+        ip[1] = 2      # METIS nested dissection (docs/fem.md: its numeric phase is ≈ 1.4–1.6× faster than
+        #                minimum degree on the gear meshes, its analysis ≈ 1.3–2× slower)
         if mtype == -2:
             ip[9] = 8  # pivot perturbation 1e-8
             ip[10] = 1  # scaling

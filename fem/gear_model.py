@@ -106,9 +106,7 @@ class GearFEA:
                             pressure_rtol=f.pressure_rtol,
                             max_newton=f.newton_max_iter, max_cutbacks=f.max_cutbacks)
         th = dm.extra["theta_cs"]
-        k_scale = E * f.face_width * case.r_p**2  # N·mm/rad: order of the ring's torsional stiffness
-        pr = Problem(K, dm, [cam, fl], settings, step_caps={th: 2e-3},
-                     q_springs={th: 1e3 * k_scale},
+        pr = Problem(K, dm, [cam, fl], settings, step_caps={th: 2e-3}, held={th},
                      label=f"{case.name}/{Path(mesh_path).parent.parent.name}")
         timings = {"load_mesh_s": t1 - t0, "stiffness_s": t2 - t1, "setup_s": time.perf_counter() - t2}
         return cls(case, model, mats, pr, cam, fl, th, timings, mesh_path=Path(mesh_path))
@@ -144,7 +142,8 @@ class GearFEA:
         f = self.case.fea
         pr = self.problem
         T = f.torque * 1e3  # N·mm
-        k_scale = f.E_fs * f.face_width * self.case.r_p**2
+        k_scale = f.E_fs * f.face_width * self.case.r_p**2  # N·mm/rad: order of the ring's torsional stiffness
+        pr.release(self.theta_col)   # θ_cs was held exactly (Problem.hold) during the assembly
         pr.set_q_spring(self.theta_col, 1e-6 * k_scale)
         # stiff tooth contacts: let a full Newton step through when it lowers the residual, so that
         # every pair it brings into contact is activated at once (the energy line search alone
@@ -311,7 +310,7 @@ class GearFEA:
         out["reactions"] = {"fs_bore_force_x_N": float(rx.sum()), "fs_bore_force_y_N": float(ry.sum()),
                             "fs_bore_moment_Nmm": float(np.sum(X[0] * ry - X[1] * rx)),
                             "rows": pr.reaction_rows()}
-        out["reactions"]["theta_spring_Nmm"] = float(pr.q_springs[self.theta_col] * th)
+        out["reactions"]["theta_spring_Nmm"] = float(pr.q_springs.get(self.theta_col, 0.0) * th)
         out["max_displacement_mm"] = float(np.hypot(*U).max())
         self.timings["metrics_s"] = time.perf_counter() - t0
         pn = np.zeros(X.shape[1])

@@ -98,6 +98,7 @@ class Problem:
     mu: np.ndarray = None
     step_caps: dict = field(default_factory=dict)
     q_springs: dict = field(default_factory=dict)  # weak springs on q columns (e.g. θ_cs), N·mm/rad
+    held: set = field(default_factory=set)  # q columns held exactly at their value (see hold)
     full_step_if_residual_drops: bool = False
     label: str = ""  # shown in the per-increment progress lines
     _settled: bool = False  # the current state is a converged increment (see _carry_pressures)
@@ -130,6 +131,20 @@ class Problem:
         self._A0 = None           # the saddle matrix without contact (rebuilt when a q spring changes)
         self._factored_active = None  # active contact nodes of the tangent last factorised
         self._last_states = None      # (u, pair key, states) of the last contact evaluation
+
+    def hold(self, idx: int) -> None:
+        """Hold q column ``idx`` exactly at its present value (e.g. θ_cs during assembly): its row
+        and column of the Newton matrix become a unit diagonal (times the stiffness scale) and its
+        residual is zero, so every Newton update leaves it unchanged. ``release`` frees it."""
+        self.held.add(idx)
+        self._A0 = None
+        self.lin._free()
+
+    def release(self, idx: int) -> None:
+        """Free a column held by ``hold``."""
+        self.held.discard(idx)
+        self._A0 = None
+        self.lin._free()
 
     def set_q_spring(self, idx: int, k: float) -> None:
         """Set the spring on q column ``idx`` (e.g. hold θ_cs stiffly during assembly)."""
@@ -206,10 +221,13 @@ class Problem:
         R = T.T @ (Ku - fc) - f_ext + self.cscale * (self.Cq.T @ mu)
         for idx, k in self.q_springs.items():
             R[idx] += k * q[idx]
+        if self.held:
+            R[list(self.held)] = 0.0
         rc = self.cscale * (self.Cq @ q + self.uD_t * (self.dofmap.C @ self.dofmap.u_D))
         # reference force: the load, the internal and contact forces, and the round-off floor of
         # K·u (the norm of |K|·|u|, times 1e-12/rtol so that it binds only near machine precision)
-        floor = 1e-12 / self.settings.rtol * np.linalg.norm(self.Kabs @ np.abs(u))
+        # (only for a Newton iteration's own check: the line search's evaluations use R alone)
+        floor = 1e-12 / self.settings.rtol * np.linalg.norm(self.Kabs @ np.abs(u)) if with_tangent else 0.0
         ref = max(np.linalg.norm(Ku), np.linalg.norm(f_ext), np.linalg.norm(fc), floor, 1e-30)
         return R, rc, ref, st, Kc
 
@@ -219,8 +237,15 @@ class Problem:
         contact): the linear solver keeps A0's layout and adds only the few contact entries."""
         if self._A0 is None:
             nc = self.Cq.shape[0]
-            self._A0 = (sparse.bmat([[self.KT, self.cscale * self.Cq.T], [self.cscale * self.Cq, None]],
-                                    format="csr") if nc else self.KT.tocsr())
+            KT, Cq = self.KT, self.Cq
+            if self.held:   # held columns: unit rows and columns (hold)
+                h = np.zeros(KT.shape[0])
+                h[list(self.held)] = 1.0
+                P = sparse.diags(1.0 - h)
+                KT = (P @ KT @ P + sparse.diags(h * float(np.abs(self.K.diagonal()).max()))).tocsr()
+                Cq = (Cq @ P).tocsr()
+            self._A0 = (sparse.bmat([[KT, self.cscale * Cq.T], [self.cscale * Cq, None]],
+                                    format="csr") if nc else KT.tocsr())
         if Kc is None or Kc.nnz == 0:
             return self._A0, None
         return self._A0, self._to_saddle(Kc)
@@ -299,7 +324,7 @@ class Problem:
                     dq = dq * (cap / abs(dq[idx]))
             # R is linear in μ: the line search's R(q, μ_new) at α = 0 needs no new contact evaluation
             R0 = R + self.cscale * (self.Cq.T @ (mu_new - self.mu))
-            alpha = self._line_search(dq, mu_new, f_ext, s.line_search, R0)
+            alpha = self._line_search(dq, mu_new, f_ext, s.line_search, R0, R)
             rec.setdefault("alphas", []).append(alpha)
             self.q = self.q + alpha * dq
             self.mu = mu_new
@@ -307,7 +332,8 @@ class Problem:
         rec["reason"] = f"Newton did not converge in {s.max_newton} iterations"
         return False
 
-    def _line_search(self, dq, mu, f_ext, maxit: int, R0: np.ndarray | None = None) -> float:
+    def _line_search(self, dq, mu, f_ext, maxit: int, R0: np.ndarray | None = None,
+                     R_start: np.ndarray | None = None) -> float:
         """Step length α ∈ (0, 1] where the directional derivative of the energy, s(α) = R(q + α·dq)·dq,
         changes sign (Illinois regula falsi), α = 1 if the full step is still descending.
 
@@ -318,21 +344,22 @@ class Problem:
         """
         def slope(a):
             R, _, _, _, _ = self.residual(self.q + a * dq, mu, f_ext)
-            return float(R @ dq)
+            return float(R @ dq), R
 
-        s0 = float(R0 @ dq) if R0 is not None else slope(0.0)
-        s1 = slope(1.0)
+        s0 = float(R0 @ dq) if R0 is not None else slope(0.0)[0]
+        s1, R1 = slope(1.0)
         if s0 >= 0 or s1 <= 0:
             return 1.0
         if self.full_step_if_residual_drops:
-            R0, rc0, _, _, _ = self.residual(self.q, self.mu, f_ext)
-            R1, rc1, _, _, _ = self.residual(self.q + dq, mu, f_ext)
-            if np.linalg.norm(R1) < np.linalg.norm(R0):
+            # R_start: the residual at the start of the iteration (q, its μ), if the caller has it
+            if R_start is None:
+                R_start = self.residual(self.q, self.mu, f_ext)[0]
+            if np.linalg.norm(R1) < np.linalg.norm(R_start):
                 return 1.0  # overshoots the energy minimum along dq, but activates the new contacts
         a0, a1, side = 0.0, 1.0, 0
         for _ in range(maxit):
             a = (a0 * s1 - a1 * s0) / (s1 - s0)
-            sa = slope(a)
+            sa = slope(a)[0]
             if abs(sa) <= 0.1 * abs(s0 if side == 0 else min(abs(s0), abs(s1))):
                 return a
             if sa < 0:

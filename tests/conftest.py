@@ -14,6 +14,12 @@ import pytest  # noqa: E402
 ROOT = Path(__file__).resolve().parent.parent
 
 
+def pytest_collection_modifyitems(session, config, items):
+    """The coarse FEA regression (≈ 3 min, the longest test) first: with two pytest-xdist workers
+    (``make test``) the other worker runs the rest meanwhile, instead of it starting last."""
+    items.sort(key=lambda it: 0 if it.nodeid.startswith("tests/test_regression.py::test_coarse") else 1)
+
+
 @pytest.fixture(scope="session")
 def case160():
     from casefile import load_case

@@ -50,3 +50,26 @@ def test_a_step_that_keeps_failing_raises_with_its_history():
     assert exc.value.step == "load"
     assert len(exc.value.history) == 3 and all(r["reason"] == "test" for r in exc.value.history)
     assert [r["dt"] for r in exc.value.history] == pytest.approx([1.0, 0.5, 0.25])
+
+
+def test_a_held_column_stays_exactly_and_release_frees_it():
+    """``Problem.hold``: the held q column (a rigid ring's rotation θ) keeps its value exactly while
+    the other unknowns solve their own equations (the reduced system, solved independently by
+    numpy); after ``release`` the Newton solution is that of the full system, T K T q = T f."""
+    rng = np.random.default_rng(3)
+    a = rng.normal(size=(6, 6))
+    K = sparse.csr_matrix(a @ a.T + 6.0 * np.eye(6))
+    cb = ConstraintBuilder(6)
+    cb.rigid_ring("theta", np.array([[4], [5]]), np.array([[0.3], [1.0]]))  # node 2 at (0.3, 1)
+    dm = cb.build()
+    th = dm.extra["theta"]
+    pr = Problem(K, dm, [], Settings(rtol=1e-12), held={th})
+    f = np.array([1.0, -2.0, 0.5, 3.0, 7.0])   # q space: 4 free DOFs, then θ
+    assert pr.newton(f, {})
+    KT = (dm.T.T @ K @ dm.T).toarray()
+    free = [i for i in range(5) if i != th]
+    assert pr.q[th] == 0.0
+    assert np.allclose(pr.q[free], np.linalg.solve(KT[np.ix_(free, free)], f[free]), rtol=1e-10, atol=0)
+    pr.release(th)
+    assert pr.newton(f, {})
+    assert np.allclose(pr.q, np.linalg.solve(KT, f), rtol=1e-10, atol=0)
