@@ -1,7 +1,8 @@
 """Kinematic constraints: u = T q + u_D(t), and linear rows C u = 0 held by Lagrange multipliers.
 
-- prescribed DOFs (value × load factor) and rigid rings (DOFs slaved to one rotation θ about the
-  origin, small rotation: u = θ·(−Y, X)) are eliminated through the sparse map T;
+- prescribed DOFs (value × load factor), rigid rings (DOFs slaved to one rotation θ about the
+  origin, small rotation: u = θ·(−Y, X)) and ties (u_s = c·u_m, e.g. an antipodal pair of a body
+  whose solution has the 180° symmetry u(−X) = −u(X)) are eliminated through the sparse map T;
 - a few dense linear functionals (mean rigid rotation / translation of a curve) are rows of C,
   enforced exactly by multipliers in the Newton saddle system.
 """
@@ -22,6 +23,7 @@ class DofMap:
     C: sparse.csr_matrix
     row_names: list[str]
     extra: dict[str, int]
+    tied: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))  # DOFs of ties (both ends)
 
     @property
     def nq(self) -> int:
@@ -39,6 +41,7 @@ class ConstraintBuilder:
     _fixed: dict = field(default_factory=dict)
     _ring: list = field(default_factory=list)
     _rows: list = field(default_factory=list)
+    _ties: dict = field(default_factory=dict)
 
     def prescribe(self, dofs: np.ndarray, values: np.ndarray | float = 0.0) -> None:
         """u[dofs] = t·values (mm)."""
@@ -50,13 +53,18 @@ class ConstraintBuilder:
         """Slave the (2, n) DOFs at reference points X (2, n) to a ring rotation θ named ``name``."""
         self._ring.append((name, np.asarray(dofs), np.asarray(X, float)))
 
+    def tie(self, slave: np.ndarray, master: np.ndarray, coef: float = -1.0) -> None:
+        """u[slave] = coef·u[master], DOF by DOF (the masters must stay free DOFs)."""
+        for a, b in zip(np.asarray(slave).ravel().tolist(), np.asarray(master).ravel().tolist()):
+            self._ties[a] = (b, float(coef))
+
     def row(self, name: str, dofs: np.ndarray, coefs: np.ndarray) -> None:
         """Linear constraint Σ coefs·u[dofs] = 0 (duplicate DOFs are summed)."""
         self._rows.append((name, np.asarray(dofs).ravel(), np.asarray(coefs, float).ravel()))
 
     def build(self) -> DofMap:
         N = self.ndof
-        kind = np.zeros(N, dtype=np.int8)  # 0 free, 1 prescribed, 2 ring
+        kind = np.zeros(N, dtype=np.int8)  # 0 free, 1 prescribed, 2 ring, 3 tied
         uD = np.zeros(N)
         if self._fixed:
             fd = np.fromiter(self._fixed.keys(), dtype=np.int64)
@@ -66,6 +74,13 @@ class ConstraintBuilder:
         extra = {}
         for _, dofs, _ in self._ring:
             kind[dofs.ravel()] = 2
+        if self._ties:
+            ts = np.fromiter(self._ties.keys(), dtype=np.int64)
+            tm = np.array([m for m, _ in self._ties.values()], dtype=np.int64)
+            tc = np.array([c for _, c in self._ties.values()])
+            kind[ts] = 3
+            if np.any(kind[tm] != 0):
+                raise ValueError("a tie's master DOF must be free (not prescribed, ring or tied)")
         free = np.flatnonzero(kind == 0)
         ncol = free.size
         for name, dofs, X in self._ring:
@@ -74,6 +89,12 @@ class ConstraintBuilder:
             ring_vals += [-X[1], X[0]]
             ring_cols += [np.full(dofs.shape[1], ncol)] * 2
             ncol += 1
+        if self._ties:
+            col_of = np.full(N, -1, dtype=np.int64)
+            col_of[free] = np.arange(free.size)
+            ring_rows.append(ts)
+            ring_cols.append(col_of[tm])
+            ring_vals.append(tc)
         rows = np.concatenate([free] + [np.asarray(r).ravel() for r in ring_rows])
         cols = np.concatenate([np.arange(free.size)] + [np.asarray(c).ravel() for c in ring_cols])
         vals = np.concatenate([np.ones(free.size)] + [np.asarray(v).ravel() for v in ring_vals])
@@ -85,7 +106,8 @@ class ConstraintBuilder:
             C = sparse.csr_matrix((v, (r, c)), shape=(len(self._rows), N))
         else:
             C = sparse.csr_matrix((0, N))
-        return DofMap(T, uD, C, [n for n, _, _ in self._rows], extra)
+        tied = np.unique(np.concatenate([ts, tm])) if self._ties else np.zeros(0, dtype=np.int64)
+        return DofMap(T, uD, C, [n for n, _, _ in self._rows], extra, tied)
 
 
 def mean_motion_rows(builder: ConstraintBuilder, surface, prefix: str, translation: bool = True,

@@ -85,7 +85,16 @@ class GearFEA:
         t2 = time.perf_counter()
         bore = Surface.from_model(model, "fs_bore")
         cb = ConstraintBuilder(model.ndof)
-        mean_motion_rows(cb, bore, "fs_bore")
+        # the FS's rigid translation: held by tying the two bore nodes on the minor axis (u(−X) =
+        # −u(X), which the solution of the two-lobe cam has); its rotation by the bore's mean
+        # rotation row. (Mean-translation rows would do the same at the price of four more border
+        # solves per factorisation: fem.linsolve.)
+        bn = model.facet_nodes("fs_bore")
+        Xb = model.node_coords()[:, bn]
+        a = int(np.argmax(Xb[0]))
+        b = int(np.argmin(np.hypot(*(Xb + Xb[:, [a]]))))
+        cb.tie(model.node_dofs(bn[[b]]), model.node_dofs(bn[[a]]), -1.0)
+        mean_motion_rows(cb, bore, "fs_bore", translation=False)
         X = model.node_coords()
         if f.cs_model == "rigid":
             nodes = model.body_nodes("cs")

@@ -111,6 +111,7 @@ class ReusedFactorSolver:
         self.pattern = AnalysedPattern(backend)
         self.refresh_next = False
         self.pattern_hint = None   # callable → pattern of couplings that may come (saddle indices)
+        self.row_kinds = None      # "ux" / "uy" / "rot" per multiplier row (see _springs)
         self._split = None         # [base A, A11 + springs, B, D, S, k] of the base last split
         self.stats = {"factorizations": 0, "factor_time_s": 0.0, "analyses": 0, "analysis_time_s": 0.0,
                       "krylov_iterations": 0,
@@ -195,21 +196,32 @@ class ReusedFactorSolver:
         self.pattern.free()
 
     def _springs(self, C: sparse.csr_matrix) -> np.ndarray:
-        """Stabilising DOFs: for every triple of rows (ux, uy, rot) of a curve, the x-DOF of largest
-        |rot coefficient| (largest |Y|), the y-DOF of largest |rot coefficient| (largest |X|) and the
-        x-DOF of smallest |rot coefficient|: together they restrain the curve's three rigid modes."""
+        """Stabilising DOFs of the mean-motion rows, by the rows' kinds (``row_kinds``: "ux", "uy"
+        or "rot" per row, consecutive rows of one curve; default: (ux, uy, rot) triples). For a
+        triple: the x-DOF of largest |rot coefficient| (largest |Y|), the y-DOF of largest |rot
+        coefficient| (largest |X|) and the x-DOF of smallest |rot coefficient|, which together
+        restrain the curve's three rigid modes; for a lone rotation row (the translations held
+        otherwise, e.g. by a tie): its DOF of largest |coefficient|."""
         m = C.shape[0]
-        if m % 3:
+        kinds = list(self.row_kinds) if self.row_kinds is not None else ["ux", "uy", "rot"] * (m // 3)
+        if len(kinds) != m:
             raise ValueError("constraint rows must come in (ux, uy, rot) triples per curve")
-        out = []
-        for i in range(0, m, 3):
-            ux, uy, rot = C[i], C[i + 1], C[i + 2]
-            rc = dict(zip(rot.indices.tolist(), np.abs(rot.data).tolist()))
-            xs = ux.indices[np.abs(ux.data) > 0]
-            ys = uy.indices[np.abs(uy.data) > 0]
-            rx = np.array([rc.get(j, 0.0) for j in xs])
-            ry = np.array([rc.get(j, 0.0) for j in ys])
-            out += [xs[np.argmax(rx)], ys[np.argmax(ry)], xs[np.argmin(rx)]]
+        out, i = [], 0
+        while i < m:
+            if kinds[i:i + 3] == ["ux", "uy", "rot"]:
+                ux, uy, rot = C[i], C[i + 1], C[i + 2]
+                rc = dict(zip(rot.indices.tolist(), np.abs(rot.data).tolist()))
+                xs = ux.indices[np.abs(ux.data) > 0]
+                ys = uy.indices[np.abs(uy.data) > 0]
+                rx = np.array([rc.get(j, 0.0) for j in xs])
+                ry = np.array([rc.get(j, 0.0) for j in ys])
+                out += [xs[np.argmax(rx)], ys[np.argmax(ry)], xs[np.argmin(rx)]]
+                i += 3
+            elif kinds[i] == "rot":
+                out.append(C[i].indices[np.argmax(np.abs(C[i].data))])
+                i += 1
+            else:
+                raise ValueError(f"constraint rows: a translation row ({kinds[i]}) without its curve's triple")
         return np.asarray(out)
 
     def _apply(self, b: np.ndarray) -> np.ndarray:

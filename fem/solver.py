@@ -128,6 +128,8 @@ class Problem:
         self._t0 = time.perf_counter()
         self.lin = ReusedFactorSolver(n_border=len(self.dofmap.extra) + nc, n_mult=nc)
         self.lin.pattern_hint = self._potential_pattern
+        kinds = [n.rsplit(".", 1)[-1] for n in self.dofmap.row_names]
+        self.lin.row_kinds = kinds if set(kinds) <= {"ux", "uy", "rot"} else None
         self._A0 = None           # the saddle matrix without contact (rebuilt when a q spring changes)
         self._factored_active = None  # active contact nodes of the tangent last factorised
         self._last_states = None      # (u, pair key, states) of the last contact evaluation
@@ -467,6 +469,17 @@ class Problem:
         """Generalised reaction of every constraint row (N, or N·mm for rotations)."""
         return {n: float(-self.cscale * m) for n, m in zip(self.dofmap.row_names, self.mu)}
 
-    def constraint_reaction_vector(self) -> np.ndarray:
-        """Nodal reaction forces of the multiplier rows (N), in the full DOF space."""
-        return -self.cscale * (self.dofmap.C.T @ self.mu)
+    def constraint_reaction_vector(self, f_nodal: np.ndarray | None = None) -> np.ndarray:
+        """Nodal reaction forces of the multiplier rows and the ties (N), in the full DOF space: a
+        tie's force at its two DOFs is what their equilibrium lacks, −(K u − f_contact − f_nodal)
+        (``f_nodal``: external nodal forces in the full space, if any act there)."""
+        r = -self.cscale * (self.dofmap.C.T @ self.mu)
+        t = self.dofmap.tied
+        if t.size:
+            u = self.u()
+            fc = sum((p.forces_and_tangent(x)[0] for p, x in zip(self.pairs, self.states(u))),
+                     np.zeros(self.K.shape[0]))
+            if f_nodal is not None:
+                fc = fc + f_nodal
+            r[t] = -(self.K @ u - fc)[t]   # the rows' share at these DOFs included
+        return r

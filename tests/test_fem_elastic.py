@@ -135,3 +135,42 @@ def test_rigid_ring_torque_annulus_torsion():
     th_ex = T / (4 * np.pi * mu * t) * (1 / a**2 - 1 / b**2)
     assert abs(th / th_ex - 1) < 1e-4
     print(f"torsion: theta/theta_exact - 1 = {th / th_ex - 1:.2e}")
+
+
+def test_translation_held_by_an_antipodal_tie():
+    """The Lamé ring with its rigid translation held by tying two antipodal bore nodes (u_B = −u_A,
+    ``ConstraintBuilder.tie``) and its rotation by the mean-rotation row, as the gear model holds
+    the FS: the same solution as with the three mean-motion rows (the load is axisymmetric, so both
+    sets of constraints carry no force), u_r within 0.1 % of Lamé, tie and row reactions ≈ 0; and the
+    tie is built as stated (T maps the slave DOFs to −1 × the master's column)."""
+    a, b, p = 10.0, 20.0, 100.0
+    m = meshes.ring(a, b, 1.0, h_in=0.25)
+    mat = {"ring": Material(E, NU)}
+    K = elasticity.stiffness(m, mat, 1.0)
+    sin = Surface.from_model(m, "ring_in")
+    f = pressure_load(sin, p, 1.0, m.ndof)
+    cb = ConstraintBuilder(m.ndof)
+    mean_motion_rows(cb, sin, "bore")
+    u_rows = _solve_static(m, K, cb, f).u()
+    nodes = m.facet_nodes("ring_in")
+    XX = m.node_coords()[:, nodes]
+    ia = int(np.argmax(XX[0]))
+    ib = int(np.argmin(np.hypot(*(XX + XX[:, [ia]]))))
+    da, db = m.node_dofs(nodes[[ia]]), m.node_dofs(nodes[[ib]])
+    cb = ConstraintBuilder(m.ndof)
+    cb.tie(db, da, -1.0)
+    mean_motion_rows(cb, sin, "bore", translation=False)
+    dm = cb.build()
+    T = dm.T.tocsr()
+    for s_, m_ in zip(db.ravel(), da.ravel()):
+        row = T[s_]
+        assert row.nnz == 1 and row.data[0] == -1.0 and T[m_].indices[0] == row.indices[0]
+    pr = _solve_static(m, K, cb, f)
+    u = pr.u()
+    assert np.abs(u - u_rows).max() < 1e-6 * np.abs(u_rows).max()
+    dd = m.node_dofs(nodes)
+    ur = (u[dd[0]] * XX[0] + u[dd[1]] * XX[1]) / np.hypot(*XX)
+    ur_ex = p * a**2 / (E * (b**2 - a**2)) * ((1 - NU) * a + (1 + NU) * b**2 / a)
+    assert np.abs(ur / ur_ex - 1).max() < 1e-3
+    r = pr.constraint_reaction_vector(f)
+    assert np.abs(r[dm.tied]).max() < 1e-6 * p * a and abs(pr.reaction_rows()["bore.rot"]) < 1e-6 * p * a * a
