@@ -7,12 +7,13 @@ round(atan2(x, y)·z/2π) mod z.
 
 Modelling rules (documented choices):
 
-- FS: the bore's mean rigid rotation is held at zero (spec). Its mean translation is held too:
-  the two-lobe cam is 180°-symmetric, so the exact reaction is zero; it is reported (≈ 0). Without
-  it the FS is singular until the cam holds it.
+- FS: the bore's mean rigid rotation is held at zero (spec). Its rigid translation is held too,
+  by tying the two bore nodes on the minor axis, u_B = −u_A: the two-lobe cam is 180°-symmetric,
+  u(−X) = −u(X), so the tie's exact reaction is zero; it is reported (≈ 0). Without it the FS is
+  singular until the cam holds it.
 - CS: the outer boundary is tied to a rigid ring, one rotation θ_cs (translations held), torque T
-  on θ_cs. ``cs_model = "rigid"`` ties every CS node to the ring. During assembly θ_cs is held by
-  a stiff spring (the CS is the fixed body while the FS is put in); in the load step a weak spring
+  on θ_cs. ``cs_model = "rigid"`` ties every CS node to the ring. During assembly θ_cs is held
+  exactly (``Problem.hold``: the CS is the fixed body while the FS is put in); in the load step a weak spring
   (1e-6 of E·b·r_p², the scale of the ring's torsional stiffness) keeps θ_cs defined while no tooth
   touches; its moment is reported (relative size ~1e-5 of T).
 - Assembly = axial insertion: the cam grows from the bore circle to its contour (λ = 0 → 1) with
