@@ -19,7 +19,24 @@ from .gear_model import GearFEA
 from .solver import StepFailed
 
 
+def _reset_peak_rss() -> bool:
+    """Reset the process's peak resident set (Linux: ``/proc/self/clear_refs`` ← 5), so that a
+    study worker that runs design after design reports each FEA's own peak; False where unsupported."""
+    try:
+        Path("/proc/self/clear_refs").write_text("5")
+        return True
+    except OSError:
+        return False
+
+
 def _peak_rss_mb() -> float:
+    """Peak resident memory (MB) since the last ``_reset_peak_rss`` (VmHWM), else of the process."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return float(line.split()[1]) / 1024.0
+    except OSError:
+        pass
     import resource
 
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
@@ -80,6 +97,7 @@ def run_design(case, method: str, out_root: str | Path, pictures: bool = True) -
     fea = d / "fea"
     fea.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
+    _reset_peak_rss()
     g = GearFEA.build(case, mesh)
     try:
         recs_a = g.run_assembly()
