@@ -143,8 +143,9 @@ def variant_key(case, stages) -> str:
 
 
 # ----------------------------------------------------------------------------- worker side
-BYTES_PER_DOF = 4.0e3   # FEA peak RSS per P2 DOF, measured on dca160: 5.46 GB at 1.43 M and 10.3 GB
-#                         at 2.73 M DOFs (3.8 kB: the PARDISO factor's fill dominates), rounded up
+BYTES_PER_DOF = 5.0e3   # FEA peak RSS per P2 DOF, measured on dca160 with the rounded tooth: 10.6 GB at
+#                         2.22 M (default) and 20.0 GB at ≈ 4.1 M DOFs (fine): 4.8–4.9 kB, the PARDISO
+#                         factor's fill with the contact couplings dominates; rounded up
 LARGE_SHARE = 0.45      # an FEA estimated above this share of the RAM would not fit twice
 
 
