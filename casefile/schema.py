@@ -433,7 +433,12 @@ def case_to_dict(case: Case) -> dict:
     return fix(d)
 
 
-def case_hash(case: Case) -> str:
-    """SHA-256 (first 16 hex digits) of the resolved case's canonical JSON."""
-    blob = json.dumps(case_to_dict(case), sort_keys=True, separators=(",", ":"))
+def dict_hash(d: dict) -> str:
+    """SHA-256 (first 16 hex digits) of a JSON-able dict's canonical JSON."""
+    blob = json.dumps(d, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def case_hash(case: Case) -> str:
+    """:func:`dict_hash` of the resolved case (``case_to_dict``)."""
+    return dict_hash(case_to_dict(case))

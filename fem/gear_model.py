@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -94,6 +95,10 @@ class GearFEA:
         Xb = model.node_coords()[:, bn]
         a = int(np.argmax(Xb[0]))
         b = int(np.argmin(np.hypot(*(Xb + Xb[:, [a]]))))
+        off = float(np.hypot(*(Xb[:, b] + Xb[:, a])))
+        if off > 1e-6 * case.r_m:   # still holds the translation; its reaction is then not exactly 0
+            warnings.warn(f"{mesh_path}: the bore node opposite {Xb[:, a].round(6).tolist()} is {off:.3g} mm "
+                          "off the antipode; the FS translation tie carries a small reaction (reported)")
         cb.tie(model.node_dofs(bn[[b]]), model.node_dofs(bn[[a]]), -1.0)
         mean_motion_rows(cb, bore, "fs_bore", translation=False)
         X = model.node_coords()

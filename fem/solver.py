@@ -149,7 +149,7 @@ class Problem:
         self.lin._free()
 
     def set_q_spring(self, idx: int, k: float) -> None:
-        """Set the spring on q column ``idx`` (e.g. hold θ_cs stiffly during assembly)."""
+        """Set the spring on q column ``idx`` (e.g. the weak θ_cs spring of the load step, N·mm/rad)."""
         old = self.q_springs.get(idx, 0.0)
         self.q_springs[idx] = k
         d = np.zeros(self.dofmap.nq)

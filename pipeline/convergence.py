@@ -25,10 +25,8 @@ import math
 from pathlib import Path
 from typing import Any
 
-import hashlib
-
 from casefile.output import write_json, write_text
-from casefile.schema import case_to_dict
+from casefile.schema import case_to_dict, dict_hash
 
 from fem.hertz import tip_round_contacts
 
@@ -186,8 +184,7 @@ def case_key(case: dict, varied: list[str]) -> str:
         for part in path:
             d = d.get(part, {})
         d.pop(last, None)
-    blob = json.dumps(c, sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+    return dict_hash(c)
 
 
 def claim_status(results_root: str | Path, case) -> dict[str, str]:

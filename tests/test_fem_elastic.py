@@ -167,6 +167,8 @@ def test_translation_held_by_an_antipodal_tie():
         assert row.nnz == 1 and row.data[0] == -1.0 and T[m_].indices[0] == row.indices[0]
     pr = _solve_static(m, K, cb, f)
     u = pr.u()
+    # both constraint sets carry no force under the axisymmetric load; 1e-6: the ring mesh is not exactly
+    # 180°-symmetric, so the two fix the rigid translation at points a discretisation error apart
     assert np.abs(u - u_rows).max() < 1e-6 * np.abs(u_rows).max()
     dd = m.node_dofs(nodes)
     ur = (u[dd[0]] * XX[0] + u[dd[1]] * XX[1]) / np.hypot(*XX)
