@@ -167,6 +167,9 @@ def check_geometry(case: Case, source: str = "") -> None:
     if (g.zc - g.zf) % 2:
         raise CaseError("gear.zc", g.zc,
                         f"zc − zf = {g.zc - g.zf} must be even (two-lobe elliptical cam)", source)
+    if case.mesh.symmetry == "half" and g.zf % 2:
+        raise CaseError("mesh.symmetry", "half", f"needs zf and zc even (a half ring of whole teeth turned "
+                        f"by 180°); here zf = {g.zf}, zc = {g.zc}: use 'full'", source)
     if case.r_m <= g.t:
         raise CaseError("gear.t", g.t, f"neutral radius r_m = {case.r_m:.4g} mm must exceed t", source)
     if g.w0_star * g.m >= 0.2 * case.r_m:

@@ -189,6 +189,9 @@ class FEA:
                                lambda v: 0.01 <= v <= 1e6, default=1.0)
     insert_tol_um: float = _f(float, "must be >= 0 (FS–CS interference accepted at axial insertion, µm)",
                               _nonneg, default=5.0)
+    symmetry: str = _f(str, "must be 'auto' (solve on one half when the mesh, the cam and the tooth counts are "
+                       "symmetric under the half turn, mesh.symmetry = 'half') or 'off' (solve the whole ring)",
+                       lambda v: v in ("auto", "off"), default="auto")
 
 
 _size = lambda v: v >= 0  # noqa: E731
@@ -200,6 +203,10 @@ class Mesh:
 
     level: str = _f(str, "must be 'coarse', 'default' or 'fine' (mesh size level)",
                     lambda v: v in ("coarse", "default", "fine"), default="default")
+    symmetry: str = _f(str, "must be 'auto' ('half' when zf and zc are even and the cam is point-symmetric, "
+                       "else 'full'), 'half' (mesh one half of each ring and add its copy turned by 180°: a "
+                       "point-symmetric mesh the FEA solves on one half; zf and zc even) or 'full' (mesh the "
+                       "whole rings)", lambda v: v in ("auto", "half", "full"), default="auto")
     engagement_deg: float = _f(float, "must lie in (0, 90] degrees (half-width of the fine sectors "
                                "around both major axes)", lambda v: 0 < v <= 90, default=60.0)
     h_flank: float = _f(float, "must be >= 0 (element size on engaged flanks, mm; 0: from level)", _size,
@@ -395,9 +402,10 @@ ADVANCED: dict[str, tuple[str, ...]] = {
     "backlash": ("contact_tol_um", "interference_tol_um"),
     "mesh": ("engagement_deg", "h_flank", "h_fillet", "h_tooth", "h_rim", "h_cs_max", "h_cam", "sag_um", "h_patch",
              "patch_radius", "patch_gap_um", "h_tip", "tip_core_radius", "tip_core_gap_um", "h_flank_core",
-             "flank_core_radius", "flank_core_gap_um", "interference_tol_um", "min_angle_deg", "max_aspect"),
+             "flank_core_radius", "flank_core_gap_um", "interference_tol_um", "min_angle_deg", "max_aspect",
+             "symmetry"),
     "fea": ("max_penetration_um", "pressure_rtol", "assembly_increments", "load_increments", "newton_rtol",
-            "newton_max_iter", "max_cutbacks", "penalty_factor", "insert_tol_um"),
+            "newton_max_iter", "max_cutbacks", "penalty_factor", "insert_tol_um", "symmetry"),
 }
 
 

@@ -176,6 +176,13 @@ class NeutralCurve:
         nrm /= np.linalg.norm(nrm, axis=-1, keepdims=True)
         return pt - offset * nrm
 
+    def is_point_symmetric(self, offset: float = 0.0, n: int = 256, rel_tol: float = 1e-12) -> bool:
+        """True when the parallel curve at ``offset`` satisfies c(φ + π) = −c(φ) at n polar angles
+        in [0, π), to ``rel_tol`` of its radius (a two-lobe cam turned by half a turn is itself)."""
+        phi = np.linspace(0.0, np.pi, n, endpoint=False)
+        a, b = self.contour(phi, offset), self.contour(phi + np.pi, offset)
+        return float(np.abs(a + b).max()) <= rel_tol * float(np.abs(a).max())
+
     def _quarter_samples(self, n: int = 4097) -> tuple[np.ndarray, np.ndarray]:
         """Polar angles on [0, π/2] (the joins included) and each one's piece."""
         phi = np.unique(np.concatenate([np.linspace(0.0, math.pi / 2, n), self.joins]))

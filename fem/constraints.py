@@ -41,7 +41,7 @@ class ConstraintBuilder:
     _fixed: dict = field(default_factory=dict)
     _ring: list = field(default_factory=list)
     _rows: list = field(default_factory=list)
-    _ties: dict = field(default_factory=dict)
+    _ties: list = field(default_factory=list)
 
     def prescribe(self, dofs: np.ndarray, values: np.ndarray | float = 0.0) -> None:
         """u[dofs] = t·values (mm)."""
@@ -54,9 +54,12 @@ class ConstraintBuilder:
         self._ring.append((name, np.asarray(dofs), np.asarray(X, float)))
 
     def tie(self, slave: np.ndarray, master: np.ndarray, coef: float = -1.0) -> None:
-        """u[slave] = coef·u[master], DOF by DOF (the masters must stay free DOFs)."""
-        for a, b in zip(np.asarray(slave).ravel().tolist(), np.asarray(master).ravel().tolist()):
-            self._ties[a] = (b, float(coef))
+        """u[slave] = coef·u[master], DOF by DOF (the masters must stay free DOFs; a DOF is the
+        slave of one tie at most)."""
+        s, m = np.asarray(slave, dtype=np.int64).ravel(), np.asarray(master, dtype=np.int64).ravel()
+        if s.shape != m.shape:
+            raise ValueError("tie: slave and master DOF arrays differ in size")
+        self._ties.append((s, m, np.full(s.size, float(coef))))
 
     def row(self, name: str, dofs: np.ndarray, coefs: np.ndarray) -> None:
         """Linear constraint Σ coefs·u[dofs] = 0 (duplicate DOFs are summed)."""
@@ -75,9 +78,13 @@ class ConstraintBuilder:
         for _, dofs, _ in self._ring:
             kind[dofs.ravel()] = 2
         if self._ties:
-            ts = np.fromiter(self._ties.keys(), dtype=np.int64)
-            tm = np.array([m for m, _ in self._ties.values()], dtype=np.int64)
-            tc = np.array([c for _, c in self._ties.values()])
+            ts = np.concatenate([t[0] for t in self._ties])
+            tm = np.concatenate([t[1] for t in self._ties])
+            tc = np.concatenate([t[2] for t in self._ties])
+            if np.unique(ts).size != ts.size:
+                raise ValueError("a DOF is the slave of two ties")
+            if np.any(kind[ts] != 0):
+                raise ValueError("a tie's slave DOF is prescribed or on a rigid ring")
             kind[ts] = 3
             if np.any(kind[tm] != 0):
                 raise ValueError("a tie's master DOF must be free (not prescribed, ring or tied)")

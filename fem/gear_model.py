@@ -7,10 +7,14 @@ round(atan2(x, y)·z/2π) mod z.
 
 Modelling rules (documented choices):
 
-- FS: the bore's mean rigid rotation is held at zero (spec). Its rigid translation is held too,
-  by tying the two bore nodes on the minor axis, u_B = −u_A: the two-lobe cam is 180°-symmetric,
-  u(−X) = −u(X), so the tie's exact reaction is zero; it is reported (≈ 0). Without it the FS is
-  singular until the cam holds it.
+- Half-turn symmetry (:mod:`fem.symmetry`): on a point-symmetric mesh (``mesh.symmetry``) with
+  even tooth counts and a point-symmetric cam, every node is tied to its partner at −X, u_j = −u_i,
+  so the factorised system holds one half of the unknowns; every output is still the whole ring's.
+  ``fea.symmetry = "off"`` solves the whole ring on the same mesh.
+- FS: the bore's mean rigid rotation is held at zero (spec). Its rigid translation is held too:
+  by the half-turn ties, or on a mesh without the symmetry by tying the two bore nodes on the
+  minor axis, u_B = −u_A: the two-lobe cam is 180°-symmetric, u(−X) = −u(X), so the tie's exact
+  reaction is zero; it is reported (≈ 0). Without it the FS is singular until the cam holds it.
 - CS: the outer boundary is tied to a rigid ring, one rotation θ_cs (translations held), torque T
   on θ_cs. ``cs_model = "rigid"`` ties every CS node to the ring. During assembly θ_cs is held
   exactly (``Problem.hold``: the CS is the fixed body while the FS is put in); in the load step a weak spring
@@ -45,6 +49,7 @@ from .resolution import contact_zones
 from .recovery import facet_trace, nodal_stress, principal, von_mises
 from .rigid import CamContour
 from .solver import Problem, Settings, Step
+from .symmetry import half_turn_pairs
 from .surface import Surface, p2_line_shape
 
 FS_SLAVE = ("fs_flanks", "fs_tips")
@@ -74,6 +79,7 @@ class GearFEA:
     excluded_at_insertion: int = 0
     backlash_closed_rad: float = 0.0   # rigid CS rotation before the torque (close_backlash)
     mesh_path: Path | None = None   # its teeth.json (beside it) carries the FS tip points
+    symmetry: dict | None = None    # the half-turn reduction (fem.symmetry): used?, pairs, solved DOFs
 
     # ---------------------------------------------------------------- construction
     @classmethod
@@ -87,26 +93,29 @@ class GearFEA:
         t2 = time.perf_counter()
         bore = Surface.from_model(model, "fs_bore")
         cb = ConstraintBuilder(model.ndof)
-        # the FS's rigid translation: held by tying the two bore nodes on the minor axis (u(−X) =
-        # −u(X), which the solution of the two-lobe cam has); its rotation by the bore's mean
-        # rotation row. (Mean-translation rows would do the same at the price of four more border
-        # solves per factorisation: fem.linsolve.)
-        bn = model.facet_nodes("fs_bore")
-        Xb = model.node_coords()[:, bn]
-        a = int(np.argmax(Xb[0]))
-        b = int(np.argmin(np.hypot(*(Xb + Xb[:, [a]]))))
-        off = float(np.hypot(*(Xb[:, b] + Xb[:, a])))
-        if off > 1e-6 * case.r_m:   # still holds the translation; its reaction is then not exactly 0
-            warnings.warn(f"{mesh_path}: the bore node opposite {Xb[:, a].round(6).tolist()} is {off:.3g} mm "
-                          "off the antipode; the FS translation tie carries a small reaction (reported)")
-        cb.tie(model.node_dofs(bn[[b]]), model.node_dofs(bn[[a]]), -1.0)
-        mean_motion_rows(cb, bore, "fs_bore", translation=False)
         X = model.node_coords()
-        if f.cs_model == "rigid":
-            nodes = model.body_nodes("cs")
+        ring_nodes = model.body_nodes("cs") if f.cs_model == "rigid" else model.facet_nodes("cs_outer")
+        sym = cls._half_turn(case, model, X, ring_nodes)
+        if sym is not None:
+            # the half-turn symmetry (fem.symmetry): u_j = −u_i for every partner pair; it holds
+            # the FS's rigid translation too
+            cb.tie(model.node_dofs(sym[0]), model.node_dofs(sym[1]), -1.0)
         else:
-            nodes = model.facet_nodes("cs_outer")
-        cb.rigid_ring("theta_cs", model.node_dofs(nodes), X[:, nodes])
+            # the FS's rigid translation: held by tying the two bore nodes on the minor axis (u(−X) =
+            # −u(X), which the solution of the two-lobe cam has); its rotation by the bore's mean
+            # rotation row. (Mean-translation rows would do the same at the price of four more border
+            # solves per factorisation: fem.linsolve.)
+            bn = model.facet_nodes("fs_bore")
+            Xb = X[:, bn]
+            a = int(np.argmax(Xb[0]))
+            b = int(np.argmin(np.hypot(*(Xb + Xb[:, [a]]))))
+            off = float(np.hypot(*(Xb[:, b] + Xb[:, a])))
+            if off > 1e-6 * case.r_m:   # still holds the translation; its reaction is then not exactly 0
+                warnings.warn(f"{mesh_path}: the bore node opposite {Xb[:, a].round(6).tolist()} is {off:.3g} mm "
+                              "off the antipode; the FS translation tie carries a small reaction (reported)")
+            cb.tie(model.node_dofs(bn[[b]]), model.node_dofs(bn[[a]]), -1.0)
+        mean_motion_rows(cb, bore, "fs_bore", translation=False)
+        cb.rigid_ring("theta_cs", model.node_dofs(ring_nodes), X[:, ring_nodes])
         dm = cb.build()
         E = f.E_fs
         cam = ContactPair("fs_bore-cam", bore, CamContour.from_curve(case.neutral, case.gear.t / 2, 0.0),
@@ -124,7 +133,20 @@ class GearFEA:
         pr = Problem(K, dm, [cam, fl], settings, step_caps={th: 2e-3}, held={th},
                      label=f"{case.name}/{Path(mesh_path).parent.parent.name}")
         timings = {"load_mesh_s": t1 - t0, "stiffness_s": t2 - t1, "setup_s": time.perf_counter() - t2}
-        return cls(case, model, mats, pr, cam, fl, th, timings, mesh_path=Path(mesh_path))
+        symmetry = {"half_turn": sym is not None, "pairs": 0 if sym is None else int(sym[0].size),
+                    "solved_dofs": int(dm.nq), "dofs": int(model.ndof)}
+        return cls(case, model, mats, pr, cam, fl, th, timings, mesh_path=Path(mesh_path), symmetry=symmetry)
+
+    @staticmethod
+    def _half_turn(case, model: Model, X: np.ndarray, ring_nodes: np.ndarray):
+        """(slaves, masters) of the half-turn ties when ``fea.symmetry = "auto"`` and the problem
+        is symmetric (even tooth counts, a point-symmetric cam and mesh), else None."""
+        if case.fea.symmetry != "auto" or case.gear.zf % 2 or case.gear.zc % 2:
+            return None
+        if not case.neutral.is_point_symmetric(case.gear.t / 2):
+            return None
+        cs = np.setdiff1d(model.body_nodes("cs"), ring_nodes)
+        return half_turn_pairs(X, [model.body_nodes("fs"), cs])
 
     # ---------------------------------------------------------------- steps
     def _cam_at(self, lam: float) -> None:

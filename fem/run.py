@@ -120,6 +120,7 @@ def run_design(case, method: str, out_root: str | Path, pictures: bool = True) -
         "units": "mm, N, MPa, N·mm, rad, µm where named",
         "model": {"cs_model": case.fea.cs_model, "face_width_mm": case.fea.face_width,
                   "torque_Nmm": T, "mesh": str(mesh), "mesh_stats": g.model.stats(),
+                  "symmetry": g.symmetry,
                   "slave_surfaces": ["fs_bore (cam)", "fs_flanks + fs_tips (CS)"],
                   "master_surfaces": ["cam contour (analytic)", "cs_flanks + cs_tips + cs_fillets + cs_bottoms"]},
         "steps": {"assembly": _step_summary(m_a, recs_a), "load": _step_summary(m_l, recs_l)},

@@ -22,6 +22,7 @@ from conjugate.curves import sample_chain
 from . import quality as q
 from .cs_geometry import CSRing
 from .fs_geometry import FSTooth, fs_tooth
+from .halfturn import use_half
 from .interference import assembly_poses, check_interference
 from .loader import load
 from .model import build_and_mesh
@@ -86,7 +87,8 @@ def _teeth_json(case, fs_ring, fs_tags, cs_ring, cs_tags, engaged, built) -> dic
         for lp, tag in zip(ring, tags):
             d = out.setdefault(lp.tooth, {"index": lp.tooth, "angle_deg": 360.0 * lp.tooth / z,
                                           "engaged": engaged(lp), "curves": {}})
-            d["curves"][lp.role] = {"tag": int(tag), "group": lp.group}
+            c = d["curves"].setdefault(lp.role, {"tag": int(tag), "group": lp.group, "tags": []})
+            c["tags"].append(int(tag))     # two for a root arc cut by the half-turn mesh's cut line
         return [out[k] for k in sorted(out)]
 
     return {
@@ -118,8 +120,9 @@ def mesh_design(case: Case, tooth_space, out_dir: str | Path, method: str = "", 
     balls = {b: tips[b] + list((patches or {}).get(b, ())) for b in ("fs", "cs", "fs_surface", "cs_surface")}
     t1 = time.perf_counter()
     with atomic_path(out_dir / "model.msh") as tmp:
+        half = (case.gear.zf, case.gear.zc) if use_half(case) else None
         built = build_and_mesh(str(tmp), fs_ring, fs.r_bore, cs_ring, cs.outer_radius,
-                               cam_points(case, sizes.sag), sizes, engaged, balls)
+                               cam_points(case, sizes.sag), sizes, engaged, balls, half=half)
         t2 = time.perf_counter()
         mesh, _ = load(tmp)
         summary = summarize(case, mesh, fs, cs, sizes)
@@ -133,7 +136,8 @@ def mesh_design(case: Case, tooth_space, out_dir: str | Path, method: str = "", 
             raise MeshQualityError("mesh quality check failed (" + (method or "design") + ", level "
                                    + sizes.level + "): " + "; ".join(bad))
     t3 = time.perf_counter()
-    teeth = _teeth_json(case, fs_ring, built.fs_curves, cs_ring, built.cs_curves, engaged, built)
+    teeth = _teeth_json(case, built.fs_pieces, built.fs_curves, built.cs_pieces, built.cs_curves, engaged, built)
+    teeth["symmetry"] = "half" if use_half(case) else "full"
     teeth["fs"]["tip_points_s1_mm"] = tip_points_s1(fs).tolist()   # right, left tip points (the FEA's tip zones)
     write_json(out_dir / "teeth.json", teeth)
     if pictures:
@@ -153,6 +157,7 @@ def mesh_design(case: Case, tooth_space, out_dir: str | Path, method: str = "", 
     summary["timings_s"] = {"checks": t1 - t0, "gmsh": t2 - t1, "statistics": t3 - t2, "pictures": t4 - t3,
                             "total": t4 - t0}
     summary["method"] = method
+    summary["symmetry"] = "half" if half else "full"     # half: the half-turn mesh (meshing.halfturn)
     summary["tip_contact_patches"] = {"count": len(tips["cs"]), "radius_mm": case.mesh.patch_radius,
                                       "size_mm": sizes.h_patch, "gap_um": case.mesh.patch_gap_um}
     nt = tips["n_tip_cores"]

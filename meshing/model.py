@@ -21,6 +21,7 @@ import numpy as np
 
 from conjugate.curves import Arc
 
+from . import halfturn as ht
 from .chain import Labelled, closest_on_piece
 from .sizes import MeshSizes, curve_size
 
@@ -36,6 +37,8 @@ class Built:
 
     fs_curves: list[int] = field(default_factory=list)
     cs_curves: list[int] = field(default_factory=list)
+    fs_pieces: list[Labelled] = field(default_factory=list)   # the labelled piece of each fs_curves tag
+    cs_pieces: list[Labelled] = field(default_factory=list)
     groups: dict[str, list[int]] = field(default_factory=dict)
     group_tags: dict[str, int] = field(default_factory=dict)
     surfaces: dict[str, int] = field(default_factory=dict)
@@ -88,6 +91,29 @@ class _Geo:
             else:
                 tags.append(self.geo.addLine(a, b))
         return tags
+
+    def half_ring(self, pieces: list, radius: float, angle: float) -> tuple[list[int], list[int], int, int, int]:
+        """One half of a ring between polar angles ``angle`` and ``angle + π`` (from +Y towards +X):
+        the open chain ``pieces`` from the cut at ``angle`` to the cut at ``angle + π``, the two
+        radial cut lines to the circle of ``radius`` about the origin, and that circle's half as two
+        quarter arcs. The second cut's points are set exactly to −(the first's), so that the second
+        cut line is the first turned by π. Returns (chain curves, circle curves, cut at ``angle``
+        (circle → chain), cut at ``angle + π`` (circle → chain), curve loop)."""
+        p_start = np.asarray(pieces[0].p0, float)
+        verts = [self.point(p.p0) for p in pieces] + [self.point(-p_start)]
+        tags = []
+        for i, p in enumerate(pieces):
+            a, b = verts[i], verts[i + 1]
+            tags.append(self.geo.addCircleArc(a, self.centre(p.center), b) if isinstance(p, Arc)
+                        else self.geo.addLine(a, b))
+        c = self.centre((0.0, 0.0))
+        q = radius * np.array([math.sin(angle), math.cos(angle)])
+        qm = radius * np.array([math.sin(angle + math.pi / 2), math.cos(angle + math.pi / 2)])
+        b1, b2, bm = self.point(q), self.point(-q), self.point(qm)
+        cut1, cut2 = self.geo.addLine(b1, verts[0]), self.geo.addLine(b2, verts[-1])
+        arcs = [self.geo.addCircleArc(b2, c, bm), self.geo.addCircleArc(bm, c, b1)]
+        loop = self.geo.addCurveLoop(tags + [-cut2] + arcs + [cut1])
+        return tags, arcs, cut1, cut2, loop
 
     def circle(self, radius: float) -> list[int]:
         """A full circle about the origin as four quarter arcs (counter-clockwise from +X)."""
@@ -184,7 +210,8 @@ def _body_field(gmsh, surface: int, curves: list[tuple[int, float, float]], size
 
 
 def build_and_mesh(path: str, fs_ring: list[Labelled], r_bore: float, cs_ring: list[Labelled], r_outer: float,
-                   cam_points: np.ndarray, sizes: MeshSizes, engaged, patches: dict | None = None) -> Built:
+                   cam_points: np.ndarray, sizes: MeshSizes, engaged, patches: dict | None = None,
+                   half: tuple[int, int] | None = None) -> Built:
     """Build the three bodies in gmsh, mesh them (linear triangles) and write ``path`` (MSH 4.1).
 
     ``cam_points``: (n, 2) exact points of the cam contour (mm), in order, not repeating the
@@ -194,6 +221,8 @@ def build_and_mesh(path: str, fs_ring: list[Labelled], r_bore: float, cs_ring: l
     {"fs": [(x, y, radius, size)], "cs": [...]} contact-patch refinements (mm), FS in its reference
     (meshed, undeformed) frame, CS in the assembled frame (see pipeline/refine.py), and optional
     resolved surface cores "fs_surface", "cs_surface" of the same form (see :func:`_surface_cores`).
+    ``half = (zf, zc)``: mesh one half of each ring and add its copy turned by π
+    (:mod:`meshing.halfturn`), a point-symmetric mesh; None: mesh the whole rings.
     """
     import gmsh
 
@@ -204,38 +233,48 @@ def build_and_mesh(path: str, fs_ring: list[Labelled], r_bore: float, cs_ring: l
         g = _Geo(gmsh)
         geo = gmsh.model.geo
         b = Built()
-        b.fs_curves = g.closed_chain([lp.piece for lp in fs_ring])
-        bore = g.circle(r_bore)
-        b.cs_curves = g.closed_chain([lp.piece for lp in cs_ring])
-        outer = g.circle(r_outer)
+        cuts = []
+        if half is None:
+            fs_m, cs_m = fs_ring, cs_ring
+            b.fs_curves = g.closed_chain([lp.piece for lp in fs_m])
+            bore = g.circle(r_bore)
+            b.cs_curves = g.closed_chain([lp.piece for lp in cs_m])
+            outer = g.circle(r_outer)
+        else:
+            zf, zc = half
+            a_fs, a_cs = ht.fs_cut_angle(zf), ht.cs_cut_angle(zc)
+            fs_m, cs_m = ht.half_chain(fs_ring, a_fs, zf), ht.half_chain(cs_ring, a_cs, zc)
+            b.fs_curves, bore, c1, c2, fs_loop = g.half_ring([lp.piece for lp in fs_m], r_bore, a_fs)
+            cuts.append((c1, c2))
+            b.cs_curves, outer, c1, c2, cs_loop = g.half_ring([lp.piece for lp in cs_m], r_outer, a_cs)
+            cuts.append((c1, c2))
         # cam: CAM_SPLINES interpolating splines through the exact contour points (viewing / rigid
         # option only); one gmsh line per point would cost ~8 ms each in the 1D meshing
         cam_v = [g.point(q) for q in cam_points]
         n_v = len(cam_v)
         cut = [k * n_v // CAM_SPLINES for k in range(CAM_SPLINES)] + [n_v]
         cam = [geo.addSpline([cam_v[i % n_v] for i in range(cut[k], cut[k + 1] + 1)]) for k in range(CAM_SPLINES)]
-        s_fs = geo.addPlaneSurface([geo.addCurveLoop(b.fs_curves), geo.addCurveLoop(bore)])
-        s_cs = geo.addPlaneSurface([geo.addCurveLoop(outer), geo.addCurveLoop(b.cs_curves)])
+        if half is None:
+            s_fs = geo.addPlaneSurface([geo.addCurveLoop(b.fs_curves), geo.addCurveLoop(bore)])
+            s_cs = geo.addPlaneSurface([geo.addCurveLoop(outer), geo.addCurveLoop(b.cs_curves)])
+        else:
+            s_fs, s_cs = geo.addPlaneSurface([fs_loop]), geo.addPlaneSurface([cs_loop])
         s_cam = geo.addPlaneSurface([geo.addCurveLoop(cam)])
         geo.synchronize()
+        for c1, c2 in cuts:    # the second cut line's mesh: the first's turned by π
+            gmsh.model.mesh.setPeriodic(1, [c2], [c1], ht.TURN)
 
         groups: dict[str, list[int]] = {name: [] for name in PHYSICAL_CURVES}
-        for lp, t in zip(fs_ring, b.fs_curves):
+        for lp, t in zip(fs_m, b.fs_curves):
             groups[lp.group].append(t)
-        for lp, t in zip(cs_ring, b.cs_curves):
+        for lp, t in zip(cs_m, b.cs_curves):
             groups[lp.group].append(t)
-        groups["fs_bore"], groups["cs_outer"], groups["cam_contour"] = bore, outer, cam
+        groups["fs_bore"], groups["cs_outer"], groups["cam_contour"] = list(bore), list(outer), cam
         for name, tags in groups.items():
             if not tags:
                 raise ValueError(f"physical group {name!r} would be empty")
         b.surfaces = {"fs": s_fs, "cs": s_cs, "cam": s_cam}
-        # physical tags unique across dimensions (1-3 surfaces, 4-14 curves): loaders may key by tag alone
-        for i, name in enumerate(PHYSICAL_SURFACES):
-            b.group_tags[name] = gmsh.model.addPhysicalGroup(2, [b.surfaces[name]], tag=1 + i, name=name)
-        for i, name in enumerate(PHYSICAL_CURVES):
-            b.group_tags[name] = gmsh.model.addPhysicalGroup(1, groups[name], tag=1 + len(PHYSICAL_SURFACES) + i,
-                                                             name=name)
-        b.groups = groups
+        b.fs_pieces, b.cs_pieces = list(fs_m), list(cs_m)
 
         def sized(ring, tags, cap):
             # a curve never gets elements longer than itself (tiny root arcs between fillets)
@@ -246,14 +285,14 @@ def build_and_mesh(path: str, fs_ring: list[Labelled], r_bore: float, cs_ring: l
         def circle_sized(tags, group, radius, cap):
             return [(t, math.pi * radius / 2, curve_size(group, radius, False, sizes, cap)) for t in tags]
 
-        f_fs = _body_field(gmsh, s_fs, sized(fs_ring, b.fs_curves, sizes.h_rim)
+        f_fs = _body_field(gmsh, s_fs, sized(fs_m, b.fs_curves, sizes.h_rim)
                            + circle_sized(bore, "fs_bore", r_bore, sizes.h_rim), sizes, sizes.h_rim,
                            (patches or {}).get("fs", ()), (patches or {}).get("fs_surface", ()),
-                           [(t, lp.piece) for lp, t in zip(fs_ring, b.fs_curves)])
-        f_cs = _body_field(gmsh, s_cs, sized(cs_ring, b.cs_curves, sizes.h_cs_max)
+                           [(t, lp.piece) for lp, t in zip(fs_m, b.fs_curves)])
+        f_cs = _body_field(gmsh, s_cs, sized(cs_m, b.cs_curves, sizes.h_cs_max)
                            + circle_sized(outer, "cs_outer", r_outer, sizes.h_cs_max), sizes, sizes.h_cs_max,
                            (patches or {}).get("cs", ()), (patches or {}).get("cs_surface", ()),
-                           [(t, lp.piece) for lp, t in zip(cs_ring, b.cs_curves)])
+                           [(t, lp.piece) for lp, t in zip(cs_m, b.cs_curves)])
         seg = np.linalg.norm(np.roll(cam_points, -1, axis=0) - cam_points, axis=1)
         h_c = min(float(seg.max()), sizes.h_cam)           # one element per point spacing
         f_cam = _body_field(gmsh, s_cam, [(t, float(seg[cut[k]:cut[k + 1]].sum()), h_c) for k, t in enumerate(cam)],
@@ -263,6 +302,25 @@ def build_and_mesh(path: str, fs_ring: list[Labelled], r_bore: float, cs_ring: l
         fld.setNumbers(top, "FieldsList", [f_fs, f_cs, f_cam])
         fld.setAsBackgroundMesh(top)
         gmsh.model.mesh.generate(2)
+        surfaces = {k: [v] for k, v in b.surfaces.items()}
+        if half is not None:
+            ring_curves = [t for name, tags in groups.items() if name != "cam_contour" for t in tags]
+            s_map, c_map = ht.turn_copy(gmsh, [s_fs, s_cs], ring_curves, cuts)
+            surfaces["fs"].append(s_map[s_fs])
+            surfaces["cs"].append(s_map[s_cs])
+            for name in groups:
+                groups[name] = groups[name] + [c_map[t] for t in groups[name] if t in c_map]
+            b.fs_curves = b.fs_curves + [c_map[t] for t in b.fs_curves]
+            b.cs_curves = b.cs_curves + [c_map[t] for t in b.cs_curves]
+            b.fs_pieces += [ht.turned(lp, zf) for lp in fs_m]
+            b.cs_pieces += [ht.turned(lp, zc) for lp in cs_m]
+        # physical tags unique across dimensions (1-3 surfaces, 4-14 curves): loaders may key by tag alone
+        for i, name in enumerate(PHYSICAL_SURFACES):
+            b.group_tags[name] = gmsh.model.addPhysicalGroup(2, surfaces[name], tag=1 + i, name=name)
+        for i, name in enumerate(PHYSICAL_CURVES):
+            b.group_tags[name] = gmsh.model.addPhysicalGroup(1, groups[name], tag=1 + len(PHYSICAL_SURFACES) + i,
+                                                             name=name)
+        b.groups = groups
         gmsh.write(str(path))
         return b
     finally:

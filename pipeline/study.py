@@ -146,6 +146,8 @@ def variant_key(case, stages) -> str:
 BYTES_PER_DOF = 5.0e3   # FEA peak RSS per P2 DOF, measured on dca160 with the rounded tooth: 10.6 GB at
 #                         2.22 M (default) and 20.0 GB at ≈ 4.1 M DOFs (fine): 4.8–4.9 kB, the PARDISO
 #                         factor's fill with the contact couplings dominates; rounded up
+BYTES_PER_DOF_HALF = 3.7e3   # the same on a half-turn mesh (its FEA solves one half): 2.24 GB at 0.61 M
+#                              mesh DOFs on coarse dca160 (the whole ring's 3.08 GB)
 LARGE_SHARE = 0.45      # an FEA estimated above this share of the RAM would not fit twice
 
 
@@ -153,14 +155,16 @@ def fea_memory_bytes(results: Path, case_name: str, methods) -> float:
     """Estimated peak memory (bytes) of the FEA stage of one variant, from its meshes: the designs run
     one after the other, so the largest; P2 DOFs = 2·(2V + T) per body (V vertices, T triangles,
     E ≈ V + T edges), FS and CS. 0 when a mesh's quality.json is missing."""
-    dofs = 0
+    need = 0.0
     for m in methods:
         q = Path(results) / case_name / m / "mesh" / "quality.json"
         if not q.is_file():
             return 0.0
-        b = json.loads(q.read_text())["bodies"]
-        dofs = max(dofs, sum(2 * (2 * b[k]["nodes"] + b[k]["elements"]) for k in ("fs", "cs")))
-    return BYTES_PER_DOF * dofs
+        qd = json.loads(q.read_text())
+        b = qd["bodies"]
+        dofs = sum(2 * (2 * b[k]["nodes"] + b[k]["elements"]) for k in ("fs", "cs"))
+        need = max(need, dofs * (BYTES_PER_DOF_HALF if qd.get("symmetry") == "half" else BYTES_PER_DOF))
+    return need
 
 
 @contextlib.contextmanager

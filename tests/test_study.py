@@ -149,7 +149,7 @@ def test_fea_memory_estimate_counts_p2_dofs(tmp_path):
     """The DOF count behind the memory estimate, 2·(2V + T) per body, against the real P2 basis of
     a gmsh annulus (V − E + T = 0 for a ring: exact) and of a rectangle (= 1: two DOFs over)."""
     from fem import meshes
-    from pipeline.study import BYTES_PER_DOF, fea_memory_bytes
+    from pipeline.study import BYTES_PER_DOF, BYTES_PER_DOF_HALF, fea_memory_bytes
 
     for m, extra in ((meshes.ring(10.0, 12.0, 0.5), 0), (meshes.rectangle(2.0, 1.0, 0.3), 2)):
         V, T = m.mesh.nvertices, m.mesh.nelements
@@ -160,3 +160,6 @@ def test_fea_memory_estimate_counts_p2_dofs(tmp_path):
         "fs": {"nodes": 10, "elements": 16}, "cs": {"nodes": 20, "elements": 30}, "cam": {"nodes": 9, "elements": 9}}}))
     assert fea_memory_bytes(tmp_path, "c", ["precise"]) == BYTES_PER_DOF * (2 * (20 + 16) + 2 * (40 + 30))
     assert fea_memory_bytes(tmp_path, "c", ["precise", "approximate"]) == 0.0   # a mesh missing: no estimate
+    d = json.loads(q.joinpath("quality.json").read_text())
+    q.joinpath("quality.json").write_text(json.dumps({**d, "symmetry": "half"}))   # the half-turn mesh
+    assert fea_memory_bytes(tmp_path, "c", ["precise"]) == BYTES_PER_DOF_HALF * (2 * (20 + 16) + 2 * (40 + 30))
