@@ -71,7 +71,7 @@ bench-all: $(STAMP) $(RES)/mesh.stamp
 	$(PY) -m pipeline.bench --case $(CASEFILE) --all
 
 regress-update: $(STAMP)
-	$(PY) -m pipeline.regress --update
+	$(PY) -m pipeline.regress --update --reason "$(reason)"
 
 clean:
 	rm -rf $(RES)

@@ -110,16 +110,24 @@ class Cholesky:
     def __init__(self, which: str | None = None):
         self.name = which or backend()
         self.n = 0
-        self.stats = {"analyses": 0, "analysis_time_s": 0.0, "factorizations": 0, "factor_time_s": 0.0,
-                      "solves": 0, "solve_rhs": 0, "solve_time_s": 0.0}
+        self.stats = {"analyses": 0, "orderings_kept": 0, "analysis_time_s": 0.0, "factorizations": 0,
+                      "factor_time_s": 0.0, "solves": 0, "solve_rhs": 0, "solve_time_s": 0.0}
         self._pt = None
+        self._perm = None      # PARDISO's fill-reducing permutation of the last ordered analysis
+        self.factor_nnz = 0    # nonzeros of the factor (PARDISO; 0 elsewhere)
         self._lu = None
         self.mtype = 2
 
     # ------------------------------------------------------------------ pattern
-    def analyse(self, U: sparse.csr_matrix) -> None:
-        """Ordering and symbolic factorisation of the pattern of U (upper triangle, canonical CSR)."""
+    def analyse(self, U: sparse.csr_matrix, keep_ordering: bool = False) -> None:
+        """Ordering and symbolic factorisation of the pattern of U (upper triangle, canonical CSR).
+
+        ``keep_ordering``: reuse the fill-reducing permutation of the last analysis of a matrix of
+        this size (PARDISO: ``iparm[4] = 1``), so that only the symbolic factorisation runs: for a
+        pattern that grew by a few contact couplings the METIS ordering, most of an analysis's
+        time, is then skipped at the price of slightly more fill (``factor_nnz`` reports it)."""
         t0 = time.perf_counter()
+        keep = keep_ordering and self._perm is not None and self._perm.size == U.shape[0]
         self.free()
         if U.shape[0] != U.shape[1]:
             raise ValueError("matrix must be square")
@@ -131,23 +139,31 @@ class Cholesky:
         if self.name == "pardiso":
             self._ia = (U.indptr + 1).astype(np.int32)
             self._ja = (U.indices + 1).astype(np.int32)
-            self._analyse_pardiso(2)
+            self._analyse_pardiso(2, keep)
         self.stats["analyses"] += 1
+        self.stats["orderings_kept"] += int(keep and self.name == "pardiso")
         self.stats["analysis_time_s"] += time.perf_counter() - t0
 
-    def _analyse_pardiso(self, mtype: int) -> None:
+    def _analyse_pardiso(self, mtype: int, keep: bool = False) -> None:
         self.mtype = mtype
         self._pt = np.zeros(64, dtype=np.int64)
         ip = np.zeros(64, dtype=np.int32)
         ip[0] = 1      # user-supplied iparm
         ip[1] = 2      # METIS nested dissection (docs/fem.md: its numeric phase is ≈ 1.4–1.6× faster than
         #                minimum degree on the gear meshes, its analysis ≈ 1.3–2× slower)
+        ip[17] = -1    # report the factor's nonzeros
+        if keep:
+            ip[4] = 1  # the permutation in perm (the last analysis's)
+        else:
+            ip[4] = 2  # return the computed permutation in perm
+            self._perm = np.zeros(self.n, dtype=np.int32)
         if mtype == -2:
             ip[9] = 8  # pivot perturbation 1e-8
             ip[10] = 1  # scaling
             ip[12] = 1  # weighted matching
         self._iparm = ip
         self._call(11, np.zeros((self.n, 1)), 1)
+        self.factor_nnz = int(ip[17])
 
     def _call(self, phase: int, b: np.ndarray, nrhs: int) -> np.ndarray:
         x = np.zeros_like(b)
@@ -157,7 +173,7 @@ class Cholesky:
         _mkl()(self._pt.ctypes.data_as(P(ctypes.c_int64)), ctypes.byref(i32(1)), ctypes.byref(i32(1)),
                ctypes.byref(i32(self.mtype)), ctypes.byref(i32(phase)), ctypes.byref(i32(self.n)),
                self._data.ctypes.data, self._ia.ctypes.data_as(P(i32)), self._ja.ctypes.data_as(P(i32)),
-               np.zeros(1, np.int32).ctypes.data_as(P(i32)), ctypes.byref(i32(nrhs)),
+               self._perm.ctypes.data_as(P(i32)), ctypes.byref(i32(nrhs)),
                self._iparm.ctypes.data_as(P(i32)), ctypes.byref(i32(0)), b.ctypes.data, x.ctypes.data,
                ctypes.byref(err))
         if err.value != 0:

@@ -33,16 +33,24 @@ class AnalysedPattern:
     layout (explicit zeros where it has no entry) and factorised numerically only; a matrix with a
     new entry triggers one analysis of the union (with the caller's ``hint`` pattern of couplings
     that may come later, so that the next ones need none). The factor is exact in both cases: the
-    zeros only add (harmless) fill.
+    zeros only add (harmless) fill. An analysis whose union adds few entries (≤ ``KEEP_ORDERING`` of
+    the pattern: the couplings of master facets a slave point slides onto) keeps the last
+    fill-reducing ordering and redoes only the symbolic factorisation, unless that fills more than
+    ``FILL_GROWTH`` beyond the last ordering's factor.
 
     The matrix may be given as a constant ``base`` (the stiffness: its layout positions are found
     once per base object) plus a small ``delta`` (the contact tangent: only its few entries are
     looked up per factorisation).
     """
 
+    KEEP_ORDERING = 0.01   # a union that adds at most this share of entries keeps the fill-reducing ordering
+    FILL_GROWTH = 0.05     # ... unless the factor then has this much more fill than at the last ordering
+
     def __init__(self, which: str | None = None):
         self.chol = Cholesky(which)
         self.name = self.chol.name
+        self._fresh_fill = 0
+        self.log: list[dict] = []  # one record per analysis: entries added, ordering kept, factor nonzeros, time
         self._keys = None          # sorted int64 keys row·n + col of the analysed pattern
         self._base = None          # [source matrix, its upper CSR, positions in the layout]
 
@@ -81,7 +89,20 @@ class AnalysedPattern:
                 r, c = np.divmod(self._keys, U.shape[0])
                 P = P + sparse.csr_matrix((np.ones(r.size), (r, c)), shape=U.shape)
             P = upper_csr(P)
-            self.chol.analyse(P)
+            added = P.nnz - (self._keys.size if self._keys is not None else 0)
+            keep = self._keys is not None and added <= self.KEEP_ORDERING * self._keys.size
+            t0 = time.perf_counter()
+            self.chol.analyse(P, keep_ordering=keep)
+            self.log.append({"entries_added": int(added), "ordering_kept": bool(keep and self.chol.name == "pardiso"),
+                             "factor_nnz": self.chol.factor_nnz, "seconds": round(time.perf_counter() - t0, 3)})
+            if keep and self.chol.factor_nnz > (1 + self.FILL_GROWTH) * self._fresh_fill:
+                t0 = time.perf_counter()
+                self.chol.analyse(P)          # the kept ordering fills too much: order afresh
+                self.log.append({"entries_added": 0, "ordering_kept": False, "factor_nnz": self.chol.factor_nnz,
+                                 "seconds": round(time.perf_counter() - t0, 3)})
+                keep = False
+            if not keep:
+                self._fresh_fill = self.chol.factor_nnz
             self._keys = self._key(P)
             pos = self._base[2] = self._positions(U)
             dpos = self._positions(dU) if dU is not None else dpos
@@ -113,8 +134,8 @@ class ReusedFactorSolver:
         self.pattern_hint = None   # callable → pattern of couplings that may come (saddle indices)
         self.row_kinds = None      # "ux" / "uy" / "rot" per multiplier row (see _springs)
         self._split = None         # [base A, A11 + springs, B, D, S, k] of the base last split
-        self.stats = {"factorizations": 0, "factor_time_s": 0.0, "analyses": 0, "analysis_time_s": 0.0,
-                      "krylov_iterations": 0,
+        self.stats = {"factorizations": 0, "factor_time_s": 0.0, "analyses": 0, "orderings_kept": 0,
+                      "analysis_time_s": 0.0, "factor_nnz": 0, "krylov_iterations": 0,
                       "solves": 0, "solve_time_s": 0.0, "inexact_solves": 0}
 
     def _split_base(self, A: sparse.csr_matrix) -> list:
@@ -185,6 +206,9 @@ class ReusedFactorSolver:
         self.stats["factor_time_s"] += time.perf_counter() - t0
         self.stats["analyses"] = self.pattern.chol.stats["analyses"]
         self.stats["analysis_time_s"] = self.pattern.chol.stats["analysis_time_s"]
+        self.stats["orderings_kept"] = self.pattern.chol.stats["orderings_kept"]
+        self.stats["factor_nnz"] = self.pattern.chol.factor_nnz
+        self.stats["analysis_log"] = self.pattern.log
 
     def _free(self) -> None:
         """Forget the numeric factor (the next solve refactorises); the analysis is kept."""

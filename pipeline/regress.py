@@ -129,6 +129,7 @@ def differences(golden: dict, new: dict) -> list[str]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m pipeline.regress")
     ap.add_argument("--update", action="store_true", help="rewrite the golden file")
+    ap.add_argument("--reason", default="", help="why the golden values changed (recorded in the file)")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         new = run_coarse(tmp)
@@ -136,8 +137,11 @@ def main(argv=None) -> int:
     diff = differences(golden, new)
     print("\n".join(diff) if diff else "no metric outside its tolerance")
     if args.update:
+        if not args.reason:
+            print("--update needs --reason (why the golden values changed)")
+            return 2
         write_json(GOLDEN, {"about": "coarse-mesh dca160 (pipeline.regress); tolerances in pipeline/regress.py",
-                            "designs": new})
+                            "reason": args.reason, "designs": new})
         print(f"golden -> {GOLDEN}")
         return 0
     return 1 if diff else 0

@@ -133,3 +133,49 @@ def test_base_plus_delta_and_hint(which):
     lin = ReusedFactorSolver(backend=which)
     x = lin.solve(A, b, d1)
     assert np.linalg.norm((A + d1) @ x - b) <= 1e-9 * np.linalg.norm(b)
+
+
+@pytest.mark.skipif("pardiso" not in BACKENDS, reason="MKL PARDISO not available on this platform")
+def test_kept_ordering_is_exact_and_guarded_against_fill():
+    """Reusing the last fill-reducing ordering (``keep_ordering``): on the same pattern it gives the
+    same factor fill as METIS did (so the kept permutation is METIS's, in PARDISO's convention);
+    for a pattern grown by a few local couplings the solve matches the dense one (1e-8) with only
+    the symbolic phase redone; a union whose kept ordering fills > FILL_GROWTH beyond the last
+    ordering's factor is ordered afresh (long-range couplings across the ring)."""
+    from fem.linsolve import AnalysedPattern
+
+    A = _stiffness()
+    U = factor.upper_csr(A)
+    c = factor.Cholesky("pardiso")
+    c.analyse(U)
+    fill = c.factor_nnz
+    c.analyse(U, keep_ordering=True)
+    assert c.stats["orderings_kept"] == 1 and c.factor_nnz == fill > U.nnz
+    c.free()
+    n = A.shape[0]
+    rng = np.random.default_rng(5)
+    b = rng.standard_normal(n)
+    k = 0.01 * float(A.diagonal().max())
+
+    def coupled(i, j):
+        D = sparse.csr_matrix((np.r_[np.ones(i.size), -np.ones(i.size)],
+                               (np.r_[np.arange(i.size), np.arange(i.size)], np.r_[i, j])), shape=(i.size, n))
+        return (A + k * (D.T @ D)).tocsr()
+
+    ap = AnalysedPattern("pardiso")
+    ap.factor(A)
+    A2 = (abs(A) @ abs(A)).tocsr()  # DOFs two elements apart: not coupled in A, close in the mesh
+    i = np.array([10, 200])
+    j = np.array([next(c for c in A2[r].indices if A[r, c] == 0) for r in i])
+    M = coupled(i, j)              # local couplings: few new entries, little fill
+    x = ap.factor(M).solve(b)
+    assert np.abs(x - np.linalg.solve(M.toarray(), b)).max() < 1e-8 * np.abs(x).max()
+    assert [e["ordering_kept"] for e in ap.log] == [False, True]
+    far = rng.permutation(n)[:40]
+    M = coupled(far[:20], far[20:])  # 20 long-range couplings: the kept ordering fills far more
+    x = ap.factor(M).solve(b)
+    assert np.abs(x - np.linalg.solve(M.toarray(), b)).max() < 1e-8 * np.abs(x).max()
+    assert ap.log[2]["ordering_kept"] and ap.log[2]["factor_nnz"] > (1 + ap.FILL_GROWTH) * ap.log[0]["factor_nnz"]
+    assert len(ap.log) == 4 and not ap.log[3]["ordering_kept"]     # ... so it was ordered afresh
+    assert ap.log[3]["factor_nnz"] < ap.log[2]["factor_nnz"]
+    ap.free()

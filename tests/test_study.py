@@ -10,7 +10,7 @@ import pytest
 
 from pipeline.study import StudyError, load_study, run_study
 
-STAGES = ["conjugate", "profile", "backlash", "mesh"]
+STAGES = ["conjugate", "profile", "backlash"]   # the Dask, worker-loss and cache logic; no mesh (cost)
 
 
 @pytest.fixture(scope="module")
@@ -21,10 +21,8 @@ def study_file(tmp_path_factory):
 base = "dca160"
 stages = {json.dumps(STAGES)}
 [grid]
-"mesh.engagement_deg" = [45.0, 60.0, 75.0]
+"backlash.step_deg" = [1.5, 2.0, 3.0]
 "backlash.contact_tol_um" = [0.1, 0.2]
-"backlash.step_deg" = [2.0]
-"mesh.level" = ["coarse"]
 ''')
     return p
 
@@ -43,7 +41,7 @@ def cluster():
 
 def test_study_runs_survives_worker_loss_and_reruns_from_cache(study_file, cluster, tmp_path):
     study = load_study(study_file)
-    assert len(study.variants) == 6 and study.varied == ("backlash.contact_tol_um", "mesh.engagement_deg")
+    assert len(study.variants) == 6 and study.varied == ("backlash.contact_tol_um", "backlash.step_deg")
     res_root = tmp_path / "results"
     cache = res_root / "studies" / "cache"
     out = {}
@@ -61,7 +59,7 @@ def test_study_runs_survives_worker_loss_and_reruns_from_cache(study_file, clust
     table = (res_root / "studies" / "t6" / "table.csv").read_text().splitlines()
     assert len(table) == 1 + 12                       # one row per variant and design
     assert "cs_rho_convex_mm" in table[0] and "backlash_mean_um" in table[0]
-    assert (res_root / "studies" / "t6" / "mesh_engagement_deg.png").is_file()
+    assert (res_root / "studies" / "t6" / "backlash_step_deg.png").is_file()
     # rerun: everything from cache, nothing recomputed
     stamps = {p: p.stat().st_mtime_ns for p in cache.glob("*/metrics.json")}
     assert len(stamps) == 6
