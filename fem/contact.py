@@ -91,6 +91,7 @@ class ContactPair:
     pressure_modulus: float = 0.0  # E* of the pressure-error check (MPa; 0: off), see pressure_error
     lam: np.ndarray = field(default=None)
     candidate: np.ndarray = field(default=None)
+    mirror: np.ndarray | None = None   # half-turn DOF permutation: the slave is one half (see forces_and_tangent)
 
     def __post_init__(self):
         s, N, w, Xq = self.slave.quadrature(self.nq)
@@ -200,16 +201,20 @@ class ContactPair:
         P = xm[:, :, idc]  # (2, 3, nr, k)
         xi = np.full(idc.shape, 0.5)
         d2N = np.array([4.0, 4.0, -8.0])
-        for _ in range(8):
+        tt = np.einsum("cipk,i->cpk", P, d2N)
+        for _ in range(8):   # Newton on the foot-point condition, until no ξ moves by 1e-12 (quadratic: exact)
             N = p2_line_shape(xi)
             dN = p2_line_shape_ds(xi)
             xm_ = np.einsum("cipk,ipk->cpk", P, N)
             t_ = np.einsum("cipk,ipk->cpk", P, dN)
-            tt = np.einsum("cipk,i->cpk", P, d2N)
             r = xm_ - xs
             f = np.sum(r * t_, axis=0)
             df = np.sum(t_ * t_, axis=0) + np.sum(r * tt, axis=0)
-            xi = np.clip(xi - f / df, 0.0, 1.0)
+            new = np.clip(xi - f / df, 0.0, 1.0)
+            moved = float(np.abs(new - xi).max())
+            xi = new
+            if moved < 1e-12:
+                break
         N = p2_line_shape(xi)
         dN = p2_line_shape_ds(xi)
         xm_ = np.einsum("cipk,ipk->cpk", P, N)
@@ -242,8 +247,27 @@ class ContactPair:
         f = st.G.T @ wp
         act = st.pn > 0
         GW = (self.W[act] @ st.G).tocsr()  # ∂G_j/∂u of active nodes (unfound points: zero rows)
-        Kc = GW.T @ sparse.diags(self.eps[act] / st.dn[act]) @ GW
-        return f, Kc.tocsr()
+        Kc = (GW.T @ sparse.diags(self.eps[act] / st.dn[act]) @ GW).tocsr()
+        if self.mirror is not None:
+            return self._with_turned(f), self._turned_matrix(Kc)
+        return f, Kc
+
+    # ------------------------------------------------------------------ the half-turn model
+    # With ``mirror`` (π, the permutation of the DOFs that the half turn R_π: X → −X induces; a
+    # displacement field is point-symmetric when u[π] = −u) the slave surface is one half of a
+    # point-symmetric one, and the state is point-symmetric: the other half's points carry the
+    # turned forces. The whole surface's force is then f + S f, (S f)[π] = −f, and its tangent
+    # K + S K S = K + P K Pᵀ (S = −P): what the half gives, completed exactly, at half the
+    # projection cost. The node-level state (multipliers, candidates, penalties) is the half's.
+    def _with_turned(self, f: np.ndarray) -> np.ndarray:
+        out = f.copy()
+        out[self.mirror] -= f
+        return out
+
+    def _turned_matrix(self, K: sparse.csr_matrix) -> sparse.csr_matrix:
+        c = K.tocoo()
+        T = sparse.csr_matrix((c.data, (self.mirror[c.row], self.mirror[c.col])), shape=K.shape)
+        return (K + T).tocsr()
 
     def potential_pattern(self, st: ContactState) -> sparse.csr_matrix | None:
         """The tangent's pattern (values not meaningful) with every node that has a master point
@@ -252,7 +276,8 @@ class ContactPair:
             return None
         GW = (self.W[(st.dn > 0) & self.candidate] @ st.G).tocsr()
         GW.data[:] = 1.0
-        return (GW.T @ GW).tocsr()
+        P = (GW.T @ GW).tocsr()
+        return self._turned_matrix(P) if self.mirror is not None else P
 
     def insert(self, u: np.ndarray, tol: float) -> int:
         """Switch the pair on with the insertion rule: a slave node is a candidate iff its weighted

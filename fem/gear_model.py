@@ -80,6 +80,7 @@ class GearFEA:
     backlash_closed_rad: float = 0.0   # rigid CS rotation before the torque (close_backlash)
     mesh_path: Path | None = None   # its teeth.json (beside it) carries the FS tip points
     symmetry: dict | None = None    # the half-turn reduction (fem.symmetry): used?, pairs, solved DOFs
+    flanks_full: ContactPair | None = None   # the whole flank surface (= flanks unless that is one half)
 
     # ---------------------------------------------------------------- construction
     @classmethod
@@ -95,7 +96,13 @@ class GearFEA:
         cb = ConstraintBuilder(model.ndof)
         X = model.node_coords()
         ring_nodes = model.body_nodes("cs") if f.cs_model == "rigid" else model.facet_nodes("cs_outer")
-        sym = cls._half_turn(case, model, X, ring_nodes)
+        turn = cls._half_turn(case, model, X)
+        sym = None
+        if turn is not None:     # the ties leave the θ_cs ring's nodes out (the ring is symmetric by itself)
+            ring = np.zeros(X.shape[1], dtype=bool)
+            ring[ring_nodes] = True
+            keep = ~(ring[turn[0]] | ring[turn[1]])
+            sym = (turn[0][keep], turn[1][keep])
         if sym is not None:
             # the half-turn symmetry (fem.symmetry): u_j = −u_i for every partner pair; it holds
             # the FS's rigid translation too
@@ -120,12 +127,21 @@ class GearFEA:
         E = f.E_fs
         cam = ContactPair("fs_bore-cam", bore, CamContour.from_curve(case.neutral, case.gear.t / 2, 0.0),
                           f.face_width, model.ndof, eps=f.penalty_factor * E / case.r_m)
-        fl = ContactPair("fs-cs flanks", Surface.from_model(model, FS_SLAVE),
-                         Surface.from_model(model, CS_MASTER), f.face_width, model.ndof,
-                         eps=f.penalty_factor * E / case.gear.m, search_radius=0.25 * case.gear.m,
-                         enabled=False)
-        # flanks: the pressure-error check (solver docstring) with E* of the two plane-stress bodies
-        fl.pressure_modulus = e_star_plane_stress(f.E_fs, f.E_cs if f.cs_model == "elastic" else math.inf)
+        fs_slave, cs_master = Surface.from_model(model, FS_SLAVE), Surface.from_model(model, CS_MASTER)
+
+        def flank_pair(slave, mirror=None):
+            p = ContactPair("fs-cs flanks", slave, cs_master, f.face_width, model.ndof,
+                            eps=f.penalty_factor * E / case.gear.m, search_radius=0.25 * case.gear.m,
+                            enabled=False, mirror=mirror)
+            # flanks: the pressure-error check (solver docstring) with E* of the two plane-stress bodies
+            p.pressure_modulus = e_star_plane_stress(f.E_fs, f.E_cs if f.cs_model == "elastic" else math.inf)
+            return p
+
+        fl_full = flank_pair(fs_slave)
+        half = cls._flank_half(case, model, fs_slave, turn) if sym is not None else None
+        # on the half-turn model the solver's flank pair is one half of the FS flanks, its forces
+        # completed by their turned images (ContactPair.mirror); fl_full reports the whole ring
+        fl = flank_pair(fs_slave.subset(half[0]), half[1]) if half is not None else fl_full
         settings = Settings(rtol=f.newton_rtol, max_penetration=f.max_penetration_um * 1e-3,
                             pressure_rtol=f.pressure_rtol,
                             max_newton=f.newton_max_iter, max_cutbacks=f.max_cutbacks)
@@ -135,18 +151,39 @@ class GearFEA:
         timings = {"load_mesh_s": t1 - t0, "stiffness_s": t2 - t1, "setup_s": time.perf_counter() - t2}
         symmetry = {"half_turn": sym is not None, "pairs": 0 if sym is None else int(sym[0].size),
                     "solved_dofs": int(dm.nq), "dofs": int(model.ndof)}
-        return cls(case, model, mats, pr, cam, fl, th, timings, mesh_path=Path(mesh_path), symmetry=symmetry)
+        symmetry["flank_pair"] = "half" if half is not None else "whole"
+        return cls(case, model, mats, pr, cam, fl, th, timings, mesh_path=Path(mesh_path), symmetry=symmetry,
+                   flanks_full=fl_full)
 
     @staticmethod
-    def _half_turn(case, model: Model, X: np.ndarray, ring_nodes: np.ndarray):
-        """(slaves, masters) of the half-turn ties when ``fea.symmetry = "auto"`` and the problem
+    def _half_turn(case, model: Model, X: np.ndarray):
+        """(nodes, partners) of every half-turn pair when ``fea.symmetry = "auto"`` and the problem
         is symmetric (even tooth counts, a point-symmetric cam and mesh), else None."""
         if case.fea.symmetry != "auto" or case.gear.zf % 2 or case.gear.zc % 2:
             return None
         if not case.neutral.is_point_symmetric(case.gear.t / 2):
             return None
-        cs = np.setdiff1d(model.body_nodes("cs"), ring_nodes)
-        return half_turn_pairs(X, [model.body_nodes("fs"), cs])
+        return half_turn_pairs(X, [model.body_nodes("fs"), model.body_nodes("cs")])
+
+    @staticmethod
+    def _flank_half(case, model: Model, slave: Surface, turn) -> tuple[np.ndarray, np.ndarray] | None:
+        """(facet mask of one half of the flank slave surface, the DOF permutation of the half
+        turn) for the half-turn flank pair, or None. The half: the slave facets whose midpoint's
+        polar angle lies in [a, a + π), a between two FS teeth (no tooth's flanks straddle it);
+        None if some slave node would belong to both halves."""
+        if turn is None:
+            return None
+        zf = case.gear.zf
+        a = 2 * math.pi * (zf // 4 + 0.5) / zf
+        ang = np.arctan2(slave.X[0, 2], slave.X[1, 2])
+        keep = np.mod(ang - a, 2 * math.pi) < math.pi
+        xd = slave.dofs[0, :2]
+        if np.intersect1d(xd[:, keep].ravel(), xd[:, ~keep].ravel()).size or keep.sum() * 2 != keep.size:
+            return None
+        mirror = np.arange(model.ndof)
+        di, dj = model.node_dofs(turn[0]), model.node_dofs(turn[1])
+        mirror[di.ravel()], mirror[dj.ravel()] = dj.ravel(), di.ravel()
+        return keep, mirror
 
     # ---------------------------------------------------------------- steps
     def _cam_at(self, lam: float) -> None:
@@ -169,7 +206,8 @@ class GearFEA:
         def insert(t, u, pairs):
             if self.flanks.enabled:
                 return
-            self.excluded_at_insertion = self.flanks.insert(u, tol)
+            # (on the half-turn model the pair is one half: the other half's excluded nodes are its turned ones)
+            self.excluded_at_insertion = self.flanks.insert(u, tol) * (2 if self.flanks.mirror is not None else 1)
 
         recs += pr.run_step(Step("insertion", 1, apply=lambda t: zero, on_start=insert))
         self.timings["assembly_s"] = time.perf_counter() - t0
@@ -255,10 +293,33 @@ class GearFEA:
         return lo
 
     # ---------------------------------------------------------------- metrics
+    @property
+    def whole_flanks(self) -> ContactPair:
+        """The flank pair on the whole FS flank surface (for metrics)."""
+        return self.flanks_full if self.flanks_full is not None else self.flanks
+
+    def _sync_whole_flanks(self) -> ContactPair:
+        """The whole-surface flank pair with the node state (multipliers, candidates, penalties) of
+        the solver's half pair, each node taking its own or its turned partner's (point symmetry)."""
+        fl, full = self.flanks, self.whole_flanks
+        if full is fl:
+            return fl
+        d = full.node_xdof
+        own = np.minimum(np.searchsorted(fl.node_xdof, d), fl.node_xdof.size - 1)
+        turned = np.minimum(np.searchsorted(fl.node_xdof, fl.mirror[d]), fl.node_xdof.size - 1)
+        mine = fl.node_xdof[own] == d
+        idx = np.where(mine, own, turned)
+        if not np.array_equal(fl.node_xdof[idx], np.where(mine, d, fl.mirror[d])):
+            raise RuntimeError("half-turn flank pair: a slave node of the whole surface has no node in the half")
+        full.lam, full.candidate, full.eps = fl.lam[idx], fl.candidate[idx], fl.eps[idx]
+        full.enabled = fl.enabled
+        return full
+
     def metrics(self, torque_nmm: float) -> tuple[dict, dict]:
         """Every metric of fea_model.md for the current state; and the nodal fields for export."""
         t0 = time.perf_counter()
         case, model, pr = self.case, self.model, self.problem
+        flanks = self._sync_whole_flanks()
         zf = case.gear.zf
         u = pr.u()
         S = nodal_stress(model, self.materials, u)
@@ -292,10 +353,10 @@ class GearFEA:
         out["root_fillet"] = {"max_principal_MPa": root_s1.tolist(), "von_mises_MPa": root_vm.tolist()}
         # contacts
         st_cam = self.cam.evaluate(u)
-        st_fl = self.flanks.evaluate(u)
-        w = self.flanks.w
+        st_fl = flanks.evaluate(u)
+        w = flanks.w
         Fq = w * st_fl.p                                  # (nf, nq) normal force (N)
-        ft = tooth_index(self.flanks.slave.X[:, 2], zf)   # FS tooth of each slave facet
+        ft = tooth_index(flanks.slave.X[:, 2], zf)   # FS tooth of each slave facet
         force = np.bincount(ft, weights=Fq.sum(axis=1), minlength=zf)
         peak = np.zeros(zf)
         np.maximum.at(peak, np.repeat(ft, Fq.shape[1]), st_fl.p.ravel())
@@ -319,9 +380,9 @@ class GearFEA:
             "torque_carried_by_teeth_Nmm": m_teeth,
             "torque_applied_Nmm": float(torque_nmm),
             "torque_balance_rel": (float(abs(m_teeth - torque_nmm) / torque_nmm) if torque_nmm else None),
-            "max_penetration_um": 1e3 * max(self.cam.penetration(st_cam), self.flanks.penetration(st_fl)),
+            "max_penetration_um": 1e3 * max(self.cam.penetration(st_cam), flanks.penetration(st_fl)),
             # pressure the flanks' remaining penetration stands for / their peak (bound fea.pressure_rtol)
-            "flank_pressure_error": self.flanks.pressure_error(st_fl),
+            "flank_pressure_error": flanks.pressure_error(st_fl),
             "cam_total_force_N": float(np.sum(self.cam.w * st_cam.p)),
             "cam_peak_pressure_MPa": float(st_cam.p.max()),
             "cam_resultant_N": self.cam.force_vector(st_cam).tolist(),
@@ -332,12 +393,12 @@ class GearFEA:
             "backlash_closed_rad": self.backlash_closed_rad,   # CS rotated to first contact before the torque
             **self._tip_hertz(force),
             **self._tip_zones(st_fl, Fq, ft, force),
-            **contact_zones(model.mesh.facets[:, self.flanks.slave.facets], st_fl.p.max(axis=1) > 0,
-                            Fq.sum(axis=1), ft, self.flanks.slave.X[:, 2], force),
+            **contact_zones(model.mesh.facets[:, flanks.slave.facets], st_fl.p.max(axis=1) > 0,
+                            Fq.sum(axis=1), ft, flanks.slave.X[:, 2], force),
         }
-        out.update(stress_maxima.fea_summary(case, model, self.materials, u, self.flanks.slave.X[:, 2],
-                                             self.flanks.slave.length, st_fl.p, Fq.sum(axis=1), ft,
-                                             self.flanks.master.X, np.flatnonzero(loaded)))
+        out.update(stress_maxima.fea_summary(case, model, self.materials, u, flanks.slave.X[:, 2],
+                                             flanks.slave.length, st_fl.p, Fq.sum(axis=1), ft,
+                                             flanks.master.X, np.flatnonzero(loaded)))
         out["tip_clearance_minor_axis"] = self.tip_clearance(u)
         th = float(pr.q[self.theta_col])
         out["theta_cs_rad"] = th
@@ -352,7 +413,7 @@ class GearFEA:
         self.timings["metrics_s"] = time.perf_counter() - t0
         pn = np.zeros(X.shape[1])
         self._nodal_pressure(st_cam, self.cam, pn)
-        self._nodal_pressure(st_fl, self.flanks, pn)
+        self._nodal_pressure(st_fl, flanks, pn)
         fields = {"U": U, "S": S, "vm": vm, "s1": s1, "s2": s2, "pressure": pn,
                   "flank_state": st_fl, "cam_state": st_cam}
         return out, fields
@@ -389,7 +450,7 @@ class GearFEA:
         q = np.asarray(fs_info["tip_points_s1_mm"], float) + [0.0, case.r_m]
         tips = np.stack([rot(2 * math.pi * k / zf, q) for k in range(zf)])    # (zf, 2 sides, 2)
         zone = case.mesh.tip_core_radius if case.mesh.tip_core_radius > 0 else case.mesh.patch_radius
-        return tip_zones(self.flanks.slave.X[:, 2], self.flanks.slave.length, st.p.max(axis=1) > 0,
+        return tip_zones(self.whole_flanks.slave.X[:, 2], self.whole_flanks.slave.length, st.p.max(axis=1) > 0,
                          Fq.sum(axis=1), ft, tips, zone, force)
 
     def _cam_arc(self, st) -> float:
@@ -418,7 +479,7 @@ class GearFEA:
         points per quadratic facet; the distance is the nearest-sample distance corrected by a
         projection on the sampled master polyline (error ≪ 0.01 µm at these sizes)."""
         zf = self.case.gear.zf
-        sl, ms = self.flanks.slave, self.flanks.master
+        sl, ms = self.whole_flanks.slave, self.whole_flanks.master
         s = np.linspace(0, 1, 9)
         N = p2_line_shape(s)
         xs = np.einsum("cif,is->cfs", sl.deformed_nodes(u), N)

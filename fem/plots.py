@@ -77,7 +77,7 @@ def flank_pressure(path: Path, gear, fields: dict, tooth: int, title: str) -> Pa
     """Contact pressure (MPa) along the flanks of one FS tooth versus radius."""
     from .gear_model import tooth_index
 
-    pair = gear.flanks
+    pair = gear.whole_flanks
     st = fields["flank_state"]
     ft = tooth_index(pair.slave.X[:, 2], gear.case.gear.zf)
     sel = ft == tooth

@@ -70,6 +70,12 @@ class Surface:
     def __len__(self) -> int:
         return self.facets.size
 
+    def subset(self, keep: np.ndarray) -> "Surface":
+        """The surface of the facets where ``keep`` (bool, (nf,)) is true."""
+        k = np.asarray(keep, dtype=bool)
+        return Surface(self.facets[k], self.X[:, :, k], self.dofs[:, :, k], self.normal[:, k], self.sign[k],
+                       self.length[k])
+
     def deformed_nodes(self, u: np.ndarray) -> np.ndarray:
         """(2, 3, nf) deformed node positions x = X + u (mm)."""
         return self.X + u[self.dofs]

@@ -146,3 +146,56 @@ def test_symmetry_key_falls_back_to_the_full_ring_for_odd_tooth_counts():
     raw.setdefault("advanced", {})["mesh"] = {"symmetry": "half"}
     with pytest.raises(CaseError, match="mesh.symmetry"):
         load_case_dict(raw)
+
+
+def test_half_flank_pair_with_its_turned_image_equals_the_whole_pair():
+    """Two structured rings with 2 µm of radial interference, a deformable-master contact pair on
+    eight separate arcs of the slave circle against one on the half of them (``ContactPair.mirror``: the other half's forces
+    and tangent are the turned ones), at a point-symmetric displacement: the same contact force
+    vector and tangent (1e-10 relative: the structured mesh is point-symmetric only to sin/cos
+    round-off, which leaves the whole pair's own state symmetric to 1e-12, measured 1.1e-12) and
+    the same potential pattern; the half evaluates half the points."""
+    n_t = 96
+    r_in = np.linspace(10.0, 12.002, 3)
+    r_out = np.linspace(12.0, 14.0, 3)
+    t = 2 * np.pi * (np.arange(n_t) + 0.5) / n_t
+    pts, tris, body, lines = [], [], [], {}
+    off = 0
+    for b, (r, name) in enumerate(((r_in, "inner"), (r_out, "outer"))):
+        R, TH = np.meshgrid(r, t, indexing="ij")
+        pts.append(np.stack([R.ravel() * np.sin(TH.ravel()), R.ravel() * np.cos(TH.ravel())]))
+        idx = lambda i, k: off + i * n_t + k % n_t   # noqa: E731
+        for i in range(r.size - 1):
+            for k in range(n_t):
+                a, bb, c, d = idx(i, k), idx(i, k + 1), idx(i + 1, k + 1), idx(i + 1, k)
+                tris += [(a, bb, c), (a, c, d)]
+                body += [b, b]
+        lines[f"{name}_in"] = np.array([[idx(0, k), idx(0, k + 1)] for k in range(n_t)]).T
+        lines[f"{name}_out"] = np.array([[idx(r.size - 1, k), idx(r.size - 1, k + 1)] for k in range(n_t)]).T
+        off += r.size * n_t
+    m = from_arrays(np.hstack(pts), np.array(tris).T, np.array(body), ("inner", "outer"), lines)
+    X = m.node_coords()
+    sl_n, ms_n = half_turn_pairs(X, [np.arange(X.shape[1])])
+    mirror = np.arange(m.ndof)
+    di, dj = m.node_dofs(sl_n), m.node_dofs(ms_n)
+    mirror[di.ravel()], mirror[dj.ravel()] = dj.ravel(), di.ravel()
+    slave, master = Surface.from_model(m, "inner_out"), Surface.from_model(m, "outer_in")
+    ang = np.arctan2(slave.X[0, 2], slave.X[1, 2])
+    # eight "teeth" of slave facets (±14° about 22.5° + k·45°): no slave node on the halves' border,
+    # as on the gear, whose flank curves end at every tooth
+    slave = slave.subset(np.abs(np.mod(ang, np.pi / 4) - np.pi / 8) < np.radians(14))
+    keep = np.cos(np.arctan2(slave.X[0, 2], slave.X[1, 2])) > 0     # the half with y > 0
+    whole = ContactPair("w", slave, master, 10.0, m.ndof, eps=1e5, search_radius=0.05)
+    half = ContactPair("h", slave.subset(keep), master, 10.0, m.ndof, eps=1e5, search_radius=0.05, mirror=mirror)
+    rng = np.random.default_rng(2)
+    u = np.zeros(m.ndof)
+    u[di.ravel()] = 1e-4 * rng.standard_normal(di.size)
+    u[dj.ravel()] = -u[di.ravel()]                                   # point-symmetric
+    f_w, K_w = whole.forces_and_tangent(whole.evaluate(u))
+    st_h = half.evaluate(u)
+    f_h, K_h = half.forces_and_tangent(st_h)
+    assert st_h.p.size * 2 == whole.evaluate(u).p.size and np.abs(f_w).max() > 0
+    assert np.abs(f_h - f_w).max() <= 1e-10 * np.abs(f_w).max()
+    assert abs(K_h - K_w).max() <= 1e-10 * abs(K_w).max()
+    P_w, P_h = whole.potential_pattern(whole.evaluate(u)), half.potential_pattern(st_h)
+    assert (P_w != 0).nnz == (P_h != 0).nnz and ((P_w != 0) != (P_h != 0)).nnz == 0
