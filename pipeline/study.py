@@ -146,8 +146,8 @@ def variant_key(case, stages) -> str:
 BYTES_PER_DOF = 5.0e3   # FEA peak RSS per P2 DOF, measured on dca160 with the rounded tooth: 10.6 GB at
 #                         2.22 M (default) and 20.0 GB at ≈ 4.1 M DOFs (fine): 4.8–4.9 kB, the PARDISO
 #                         factor's fill with the contact couplings dominates; rounded up
-BYTES_PER_DOF_HALF = 3.7e3   # the same on a half-turn mesh (its FEA solves one half): 2.24 GB at 0.61 M
-#                              mesh DOFs on coarse dca160 (the whole ring's 3.08 GB)
+BYTES_PER_DOF_HALF = 3.7e3   # the same on a half-turn mesh (its FEA solves one half): 2.24 / 7.7 / 14.0 GB at
+#                              0.61 / 2.22 / 4.00 M mesh DOFs (coarse, default, fine dca160): 3.5–3.6 kB
 LARGE_SHARE = 0.45      # an FEA estimated above this share of the RAM would not fit twice
 
 
