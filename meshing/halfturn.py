@@ -7,7 +7,8 @@ Here each ring is cut by two radial lines at polar angles a and a + π near the 
 no tooth is in contact), the half between them is meshed by gmsh, the second cut line's mesh
 being the first's turned (``setPeriodic``), and the mesh of that half is copied turned by π into
 discrete gmsh entities whose nodes on the cut lines are the first half's own: a conforming mesh of
-the whole ring whose node i of the copy sits exactly (bit for bit) at −X of its original.
+the whole ring whose every copied node sits at −X of its original (exact negation; read back from
+the ASCII mesh file, partners agree to 7e-12 mm on coarse dca160).
 
 Polar angles here are measured from +Y towards +X (:mod:`meshing.chain`). Cut positions: the FS
 through the middle of the root arc nearest the minor axis (+X), the CS through the middle of the
