@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy import sparse
-from skfem import BilinearForm, asm
+from skfem import BilinearForm
 from skfem.helpers import ddot, sym_grad, trace
 
 from .material import Material
@@ -11,7 +11,9 @@ from .model import Model
 
 
 @BilinearForm
-def _elasticity(u, v, w):
+def elasticity_form(u, v, w):
+    """The plane-stress bilinear form t·(2μ ε(u):ε(v) + λ* tr ε(u) tr ε(v)) (scikit-fem): the
+    reference :func:`stiffness` is tested against (``tests/test_fem_elastic.py``)."""
     eu, ev = sym_grad(u), sym_grad(v)
     return w.thk * (2.0 * w.mu * ddot(eu, ev) + w.lam * trace(eu) * trace(ev))
 
@@ -25,14 +27,40 @@ def lame_fields(model: Model, materials: dict[str, Material]) -> tuple[np.ndarra
     return lam, mu
 
 
+CHUNK = 65536   # elements per block of element matrices (bounds the temporary arrays to ~0.5 GB)
+
+
 def stiffness(model: Model, materials: dict[str, Material], thickness: float) -> sparse.csr_matrix:
-    """Global stiffness K (N/mm) of all bodies, plane stress with out-of-plane ``thickness`` (mm)."""
+    """Global stiffness K (N/mm) of all bodies, plane stress with out-of-plane ``thickness`` (mm).
+
+    The element matrices K_e,ij = Σ_q t·w_q (λ* tr ε_i tr ε_j + 2μ (ε_xx,i ε_xx,j + ε_yy,i ε_yy,j)
+    + μ γ_i γ_j) of the basis' shape-function gradients at its quadrature points (w_q: the basis'
+    weights × |det J|, isoparametric), as batched 12 × nq by nq × 12 products over blocks of
+    elements, then summed into CSR once. The same matrix as scikit-fem's ``asm`` of
+    :func:`elasticity_form` (to round-off), 4× faster on dca160's meshes (docs/benchmarks.md)."""
     lam, mu = lame_fields(model, materials)
-    nq = model.basis.X.shape[1]
-    ones = np.ones((1, nq))
-    K = asm(_elasticity, model.basis, lam=lam[:, None] * ones, mu=mu[:, None] * ones,
-            thk=thickness * np.ones((model.mesh.nelements, nq)))
-    return K.tocsr()
+    b = model.basis
+    ne = model.mesh.nelements
+    nl = len(b.basis)
+    data = np.empty((ne, nl, nl))
+    for a in range(0, ne, CHUNK):
+        e = slice(a, min(ne, a + CHUNK))
+        G = np.stack([bf[0].grad[:, :, e] for bf in b.basis])   # (nl, 2, 2, nc, nq): ∂u_c/∂x_j
+        exx, eyy, gxy = G[:, 0, 0], G[:, 1, 1], G[:, 0, 1] + G[:, 1, 0]
+        tr = exx + eyy
+        w = thickness * b.dx[e]                                    # (nc, nq) mm³ per unit strain²
+
+        def block(f: np.ndarray, coef: np.ndarray) -> np.ndarray:
+            left = f.transpose(1, 0, 2)                                        # (nc, nl, nq)
+            right = (f * (w * coef[e, None])[None]).transpose(1, 2, 0)         # (nc, nq, nl)
+            return np.matmul(left, right)
+
+        data[e] = block(tr, lam) + block(exx, 2 * mu) + block(eyy, 2 * mu) + block(gxy, mu)
+    idx = np.int32 if b.N < 2**31 else np.int64
+    d = b.element_dofs.T.astype(idx)                                  # (ne, nl)
+    rows = np.broadcast_to(d[:, :, None], data.shape).ravel()
+    cols = np.broadcast_to(d[:, None, :], data.shape).ravel()
+    return sparse.coo_matrix((data.ravel(), (rows, cols)), shape=(b.N, b.N)).tocsr()
 
 
 def stress_at_quadrature(model: Model, materials: dict[str, Material], u: np.ndarray) -> np.ndarray:

@@ -176,3 +176,33 @@ def test_translation_held_by_an_antipodal_tie():
     assert np.abs(ur / ur_ex - 1).max() < 1e-3
     r = pr.constraint_reaction_vector(f)
     assert np.abs(r[dm.tied]).max() < 1e-6 * p * a and abs(pr.reaction_rows()["bore.rot"]) < 1e-6 * p * a * a
+
+
+def test_stiffness_equals_scikit_fem_assembly(monkeypatch):
+    """The vectorised element-block assembly gives scikit-fem's ``asm`` of the same bilinear form
+    (an independent implementation) to round-off, with two materials on curved (isoparametric)
+    elements and blocks smaller than the mesh (CHUNK = 50 elements: the block seams are crossed)."""
+    from skfem import asm
+
+    m = meshes.two_rings(3.0, 4.0, 4.0, 6.0, 0.6)
+    mats = {"inner": Material(E, NU), "outer": Material(0.5 * E, 0.25)}
+    names = m.body_names
+    mats = {names[0]: mats["inner"], names[1]: mats["outer"]}
+    monkeypatch.setattr(elasticity, "CHUNK", 50)
+    K = elasticity.stiffness(m, mats, 2.5)
+    lam, mu = elasticity.lame_fields(m, mats)
+    nq = m.basis.X.shape[1]
+    one = np.ones((1, nq))
+    K_ref = asm(elasticity.elasticity_form, m.basis, lam=lam[:, None] * one, mu=mu[:, None] * one,
+                thk=2.5 * np.ones((m.mesh.nelements, nq))).tocsr()
+    assert m.mesh.nelements > 50 and len(set(m.body.tolist())) == 2
+    # round-off: sums of ~10 products of O(1) gradients, relative to the largest entry
+    assert abs(K - K_ref).max() <= 1e-13 * abs(K_ref).max()
+    # symmetric, and the rigid motions are in its null space
+    assert abs(K - K.T).max() <= 1e-13 * abs(K_ref).max()
+    X = m.node_coords()
+    d = m.node_dofs(np.arange(X.shape[1]))
+    for ux, uy in ((1.0, 0.0), (0.0, 1.0), (-X[1], X[0])):
+        u = np.zeros(m.ndof)
+        u[d[0]], u[d[1]] = ux, uy
+        assert np.abs(K @ u).max() <= 1e-10 * abs(K_ref).max()
