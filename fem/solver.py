@@ -17,6 +17,10 @@ pair's peak pressure (``ContactPair.pressure_error``); a pair whose violation
 max(penetration/max_penetration, pressure error/pressure_rtol) does not at least halve in an
 update gets its penalty raised ×10 (adaptive penalty). An increment that fails is halved and
 retried up to ``max_cutbacks`` times; then :class:`StepFailed` is raised with the residual history.
+A Newton loop whose residual stays within ``stall_factor`` × rtol for ``stall_iterations``
+iterations at a fixed active set without halving has reached the discretisation's floor and is
+accepted; the increment record lists the accepted floor (``accepted_at_floor``) and the summary
+counts them (``floor_accepts``), see :meth:`Problem._stalled`.
 """
 from __future__ import annotations
 
@@ -70,6 +74,8 @@ class Settings:
     line_search: int = 6
     uzawa_rtol: float = 1e-5  # Newton tolerance of the intermediate Uzawa passes
     pressure_rtol: float = 0.01  # pressure error of the remaining penetration / the pair's peak pressure
+    stall_factor: float = 10.0  # a residual stuck below this × rtol for ``stall_iterations`` is accepted (see newton)
+    stall_iterations: int = 4
 
 
 @dataclass
@@ -289,10 +295,15 @@ class Problem:
         rtol = s.rtol if rtol is None else rtol
         nq = self.dofmap.nq
         res_hist = rec.setdefault("residuals", [])
+        mine: list[float] = []   # this call's residuals (res_hist holds the increment's passes)
+        sets: list[bytes] = []   # and its active sets
         for it in range(s.max_newton):
             R, rc, ref, st, Kc = self.residual(self.q, self.mu, f_ext, with_tangent=True)
             norm = np.sqrt(np.linalg.norm(R) ** 2 + np.linalg.norm(rc) ** 2)
             res_hist.append(norm / ref)
+            mine.append(norm / ref)
+            act_now = np.concatenate([x.pn > 0 for x in st]) if st else np.zeros(0, bool)
+            sets.append(act_now.tobytes())
             log.info("  newton %2d  |R|/ref %.3e  active %s  factorizations %d  t %.1f s", it, norm / ref,
                      [int(np.sum(x.pn > 0)) for x in st], self.lin.stats["factorizations"],
                      time.perf_counter() - self._t0)
@@ -301,6 +312,13 @@ class Problem:
                 return False
             if norm <= rtol * ref:
                 rec["iterations"] = rec.get("iterations", 0) + it
+                return True
+            if self._stalled(mine, sets, rtol):
+                rec["iterations"] = rec.get("iterations", 0) + it
+                rec.setdefault("accepted_at_floor", []).append(float(max(mine[-s.stall_iterations:])))
+                self.stats["floor_accepts"] = self.stats.get("floor_accepts", 0) + 1
+                log.info("  newton: residual floor %.3e accepted (rtol %.1e): no decrease in %d iterations",
+                         max(mine[-s.stall_iterations:]), rtol, s.stall_iterations)
                 return True
             A, dA = self.saddle(Kc)
             act = np.concatenate([x.pn > 0 for x in st]) if st else np.zeros(0, bool)
@@ -333,6 +351,22 @@ class Problem:
         rec["iterations"] = rec.get("iterations", 0) + s.max_newton
         rec["reason"] = f"Newton did not converge in {s.max_newton} iterations"
         return False
+
+    def _stalled(self, res: list[float], sets: list[bytes], rtol: float) -> bool:
+        """The relative residuals ``res`` of this Newton loop have reached a floor above rtol: over
+        the last ``stall_iterations`` the contact active sets (``sets``) did not change, every
+        residual lies below ``stall_factor`` × rtol, and none of the later ones is below half the
+        first. Measured on the fine dca160 mesh (precise design, load step, rtol 1e-8): with the
+        active set fixed and no new factorisation the iterates alternate between 1.5e-8 and
+        9.6e-8 for 25 iterations, so the loop would end in cut-backs of a converged state. (The
+        likely floor: the master normal is discontinuous across the junctions of P2 facets, and
+        the tip cores' 0.2 µm facets carry ≈ 3 GPa.)"""
+        s = self.settings
+        k = s.stall_iterations
+        if len(res) < k or len(set(sets[-k:])) != 1:
+            return False
+        last = res[-k:]
+        return max(last) <= s.stall_factor * rtol and min(last[1:]) > 0.5 * last[0]
 
     def _line_search(self, dq, mu, f_ext, maxit: int, R0: np.ndarray | None = None,
                      R_start: np.ndarray | None = None) -> float:

@@ -73,3 +73,47 @@ def test_a_held_column_stays_exactly_and_release_frees_it():
     pr.release(th)
     assert pr.newton(f, {})
     assert np.allclose(pr.q, np.linalg.solve(KT, f), rtol=1e-10, atol=0)
+
+
+def _kinked(pr: Problem, level: float):
+    """Give the problem a residual floor: a jump of relative size ``level`` in the first residual
+    component at its solution (q0 = 1), which no Newton step can remove: the iterates alternate
+    around it (what a contact geometry that is not smooth does near convergence)."""
+    true = pr.residual
+
+    def residual(q, mu, f_ext, with_tangent=False):
+        R, rc, ref, st, Kc = true(q, mu, f_ext, with_tangent)
+        R = R.copy()
+        R[0] += level * ref * (1.0 if q[0] >= 1.0 else -1.0)
+        return R, rc, ref, st, Kc
+    pr.residual = residual
+
+
+def test_newton_accepts_a_residual_floor_and_says_so():
+    """A residual stuck at ≈ 3e-8 (rtol 1e-8, floor factor 10): the loop ends converged
+    after ``stall_iterations`` residuals at the floor, records it and counts it; a floor above
+    stall_factor × rtol (2e-7) is not accepted: Newton fails with its reason after max_newton."""
+    pr = _problem()
+    _kinked(pr, 3e-8)
+    rec = {}
+    assert pr.newton(np.ones(4), rec, rtol=1e-8)
+    assert rec["accepted_at_floor"] and 1e-8 < rec["accepted_at_floor"][0] <= 1e-7
+    assert pr.stats["floor_accepts"] == 1
+    assert len(rec["residuals"]) == pr.settings.stall_iterations + 1  # the first one is the unsolved start
+    pr = _problem()
+    _kinked(pr, 2e-7)
+    rec = {}
+    assert not pr.newton(np.ones(4), rec, rtol=1e-8)
+    assert "did not converge" in rec["reason"] and "accepted_at_floor" not in rec
+
+
+def test_the_floor_rule_needs_a_fixed_active_set_and_no_progress():
+    """``Problem._stalled``: a residual that still halves, or an active set that still moves, is
+    not a floor; neither is a window shorter than ``stall_iterations``."""
+    pr = _problem()
+    same = [b"a"] * 4
+    assert pr._stalled([3e-8, 2e-8, 4e-8, 3e-8], same, 1e-8)
+    assert not pr._stalled([3e-8, 1.4e-8, 4e-8, 3e-8], same, 1e-8)      # one halving: progress
+    assert not pr._stalled([3e-8, 2e-8, 4e-8, 3e-8], [b"a", b"a", b"b", b"a"], 1e-8)
+    assert not pr._stalled([3e-8, 2e-8, 4e-8], same[:3], 1e-8)
+    assert not pr._stalled([3e-8, 2e-8, 4e-8, 1.1e-7], same, 1e-8)     # above 10 × rtol
