@@ -13,6 +13,8 @@ from __future__ import annotations
 import contextlib
 import importlib
 import io
+import subprocess
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -69,8 +71,17 @@ def select(names: list[str] | tuple[str, ...] | None) -> tuple[Stage, ...]:
     return STAGES[: last + 1]
 
 
-def run_stage(st: Stage, case_path: str | Path, out_root: str | Path, quiet: bool = True) -> float:
-    """Run one stage on a case file; returns its wall time (s); raises :class:`StageFailed`."""
+def run_stage(st: Stage, case_path: str | Path, out_root: str | Path, quiet: bool = True,
+              isolated: bool = False) -> float:
+    """Run one stage on a case file; returns its wall time (s); raises :class:`StageFailed`.
+
+    ``isolated``: run it as its command line ``python -m <module> CASE --out ROOT`` in a child
+    process (same interpreter and environment), so that the memory it took goes back to the
+    machine when it ends: a study worker that has run a fine-level FEA in-process keeps its heap
+    (9 GB measured on an idle worker), which no memory lock sees. Costs the child's start and
+    imports (≈ 2 s)."""
+    if isolated:
+        return _run_child(st, case_path, out_root, quiet)
     main = importlib.import_module(st.module + ".__main__" if st.module in ("conjugate", "meshing", "fem")
                                    else st.module).main
     buf = io.StringIO()
@@ -85,6 +96,15 @@ def run_stage(st: Stage, case_path: str | Path, out_root: str | Path, quiet: boo
             raise StageFailed(st.name, 1, buf.getvalue() + f"\n{type(exc).__name__}: {exc}") from exc
     if code:
         raise StageFailed(st.name, code, buf.getvalue())
+    return time.perf_counter() - t0
+
+
+def _run_child(st: Stage, case_path: str | Path, out_root: str | Path, quiet: bool) -> float:
+    cmd = [sys.executable, "-m", st.module, str(Path(case_path).resolve()), "--out", str(Path(out_root).resolve())]
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, cwd=ROOT, capture_output=quiet, text=True)
+    if proc.returncode:
+        raise StageFailed(st.name, proc.returncode, (proc.stdout or "") + (proc.stderr or ""))
     return time.perf_counter() - t0
 
 

@@ -213,8 +213,8 @@ def run_variant(raw: dict, key: str, cache_root: str, stages: tuple[str, ...]) -
             slot = contextlib.nullcontext()
             if st.name == "fea":
                 slot = large_fea_slot(fea_memory_bytes(vdir / "results", case.name, case.conjugate.methods))
-            with slot:
-                times[st.name] = stage_mod.run_stage(st, case_file, vdir / "results")
+            with slot:   # the FEA in a child process: its memory is the machine's again when it ends
+                times[st.name] = stage_mod.run_stage(st, case_file, vdir / "results", isolated=st.name == "fea")
         rows = [design_metrics(vdir / "results", case.name, m) for m in case.conjugate.methods]
         out = {"key": key, "ok": True, "rows": rows, "stage_seconds": times,
                "seconds": time.perf_counter() - t0, "pid": os.getpid(), "provenance": provenance(case)}

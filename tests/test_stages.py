@@ -70,3 +70,24 @@ def test_imports_flow_one_way():
             if order[m.split(".")[0]] > order[pkg] and (pkg, m) not in allowed:
                 upward.append(f"{f.relative_to(ROOT)} -> {m}")
     assert not upward, upward
+
+
+def test_an_isolated_stage_writes_what_the_in_process_one_writes(tmp_path):
+    """``run_stage(..., isolated=True)`` (the study's FEA runs so) runs the stage's command line in
+    a child process: the same output files with the same numbers as the in-process run; a failing
+    child raises StageFailed with the child's own message."""
+    import json
+
+    case = ROOT / "cases" / "dca160.toml"
+    st = stages.select(["conjugate"])[0]
+    stages.run_stage(st, case, tmp_path / "inproc")
+    stages.run_stage(st, case, tmp_path / "child", isolated=True)
+    for m in ("precise", "approximate"):
+        a = json.loads((tmp_path / "inproc" / "dca160" / m / "conjugate.json").read_text())
+        b = json.loads((tmp_path / "child" / "dca160" / m / "conjugate.json").read_text())
+        assert a.get("zones") == b.get("zones") and a.get("zones") is not None
+    bad = tmp_path / "bad.toml"
+    bad.write_text(case.read_text().replace("\nzf = 160", "\nzf = -3", 1))
+    with pytest.raises(stages.StageFailed) as exc:
+        stages.run_stage(st, bad, tmp_path / "bad", isolated=True)
+    assert "zf" in str(exc.value) and not (tmp_path / "bad" / "dca160").exists()
