@@ -315,10 +315,13 @@ class Problem:
                 return True
             if self._stalled(mine, sets, rtol):
                 rec["iterations"] = rec.get("iterations", 0) + it
-                rec.setdefault("accepted_at_floor", []).append(float(max(mine[-s.stall_iterations:])))
+                # the accepted state's own relative residual, and the largest of the window
+                rec.setdefault("accepted_at_floor", []).append(
+                    {"residual": float(mine[-1]), "window_max": float(max(mine[-s.stall_iterations:])),
+                     "rtol": float(rtol)})
                 self.stats["floor_accepts"] = self.stats.get("floor_accepts", 0) + 1
-                log.info("  newton: residual floor %.3e accepted (rtol %.1e): no decrease in %d iterations",
-                         max(mine[-s.stall_iterations:]), rtol, s.stall_iterations)
+                log.info("  newton: residual floor accepted at %.3e (window max %.3e, rtol %.1e): no decrease "
+                         "in %d iterations", mine[-1], max(mine[-s.stall_iterations:]), rtol, s.stall_iterations)
                 return True
             A, dA = self.saddle(Kc)
             act = np.concatenate([x.pn > 0 for x in st]) if st else np.zeros(0, bool)

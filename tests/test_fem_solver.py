@@ -97,7 +97,9 @@ def test_newton_accepts_a_residual_floor_and_says_so():
     _kinked(pr, 3e-8)
     rec = {}
     assert pr.newton(np.ones(4), rec, rtol=1e-8)
-    assert rec["accepted_at_floor"] and 1e-8 < rec["accepted_at_floor"][0] <= 1e-7
+    acc = rec["accepted_at_floor"][0]
+    assert 1e-8 < acc["residual"] <= acc["window_max"] <= 1e-7 and acc["rtol"] == 1e-8
+    assert acc["residual"] == rec["residuals"][-1]
     assert pr.stats["floor_accepts"] == 1
     assert len(rec["residuals"]) == pr.settings.stall_iterations + 1  # the first one is the unsolved start
     pr = _problem()
