@@ -46,7 +46,7 @@ from .model import Model, load_msh
 from .hertz import e_star_plane_stress, tip_round_contacts
 from .tips import tip_zones
 from .resolution import contact_zones
-from .recovery import facet_trace, nodal_stress, principal, von_mises
+from .recovery import L2Projection, facet_trace, nodal_stress, principal, von_mises
 from .rigid import CamContour
 from .solver import Problem, Settings, Step
 from .symmetry import half_turn_pairs
@@ -81,6 +81,7 @@ class GearFEA:
     mesh_path: Path | None = None   # its teeth.json (beside it) carries the FS tip points
     symmetry: dict | None = None    # the half-turn reduction (fem.symmetry): used?, pairs, solved DOFs
     flanks_full: ContactPair | None = None   # the whole flank surface (= flanks unless that is one half)
+    _projection: L2Projection | None = None  # the stress recovery's L2 projection (its mass matrix kept)
 
     # ---------------------------------------------------------------- construction
     @classmethod
@@ -322,7 +323,9 @@ class GearFEA:
         flanks = self._sync_whole_flanks()
         zf = case.gear.zf
         u = pr.u()
-        S = nodal_stress(model, self.materials, u)
+        if self._projection is None:
+            self._projection = L2Projection(model)
+        S = nodal_stress(model, self.materials, u, self._projection)
         vm = von_mises(S)
         s1, s2 = principal(S)
         X = model.node_coords()

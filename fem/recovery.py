@@ -24,13 +24,50 @@ def _load(v, w):
     return w.s * v
 
 
-def nodal_stress(model: Model, materials: dict[str, Material], u: np.ndarray) -> np.ndarray:
-    """(3, nnodes) σxx, σyy, τxy (MPa) at every P2 node, L2-projected."""
-    sb = Basis(model.mesh, ElementTriP2(), quadrature=model.basis.quadrature)
-    sq = stress_at_quadrature(model, materials, u)
-    M = asm(_mass, sb).tocsc()
-    lu = spla.splu(M)
-    return np.stack([lu.solve(asm(_load, sb, s=sq[i])) for i in range(3)])
+class L2Projection:
+    """L2 projection of quadrature-point fields onto continuous scalar P2 (all bodies at once).
+
+    The consistent mass matrix M is assembled once per model; each field is solved by conjugate
+    gradients with the diagonal of M as preconditioner to ``rtol`` (‖r‖ ≤ rtol·‖b‖). The P2 mass
+    matrix scaled by its diagonal has a condition number bounded independently of the element size
+    (the elements' own ones), so the iteration count does not grow with the mesh: 29 iterations at
+    dca160's default mesh (1.1 M nodes), 1.2–1.4 s per field, against 7.4 s for a sparse LU of M,
+    the solutions equal to 1e-12 (docs/benchmarks.md)."""
+
+    rtol = 1e-13
+    maxiter = 1000
+
+    def __init__(self, model: Model):
+        self.model = model
+        self._M = None
+
+    def basis(self) -> Basis:
+        return Basis(self.model.mesh, ElementTriP2(), quadrature=self.model.basis.quadrature)
+
+    def __call__(self, fields: np.ndarray, basis: Basis | None = None) -> np.ndarray:
+        """(k, nelements, nqp) fields at the vector basis' quadrature points → (k, nnodes)."""
+        sb = basis if basis is not None else self.basis()
+        if self._M is None:
+            self._M = asm(_mass, sb).tocsr()
+        M = self._M
+        d = M.diagonal()
+        P = spla.LinearOperator(M.shape, matvec=lambda v: v / d, dtype=float)
+        out = []
+        for f in fields:
+            b = asm(_load, sb, s=f)
+            x, info = spla.cg(M, b, rtol=self.rtol, atol=0.0, M=P, maxiter=self.maxiter)
+            if info != 0:   # not expected (bounded condition number): the exact factorisation
+                x = spla.splu(M.tocsc()).solve(b)
+            out.append(x)
+        return np.stack(out)
+
+
+def nodal_stress(model: Model, materials: dict[str, Material], u: np.ndarray,
+                 projection: L2Projection | None = None) -> np.ndarray:
+    """(3, nnodes) σxx, σyy, τxy (MPa) at every P2 node, L2-projected (``projection``: one kept
+    for the model, so that its mass matrix is assembled once)."""
+    proj = projection if projection is not None else L2Projection(model)
+    return proj(stress_at_quadrature(model, materials, u))
 
 
 def von_mises(s: np.ndarray) -> np.ndarray:

@@ -206,3 +206,30 @@ def test_stiffness_equals_scikit_fem_assembly(monkeypatch):
         u = np.zeros(m.ndof)
         u[d[0]], u[d[1]] = ux, uy
         assert np.abs(K @ u).max() <= 1e-10 * abs(K_ref).max()
+
+
+def test_l2_projection_by_cg_equals_the_direct_solve():
+    """``recovery.L2Projection`` (Jacobi-preconditioned CG on the P2 mass matrix, kept between
+    calls) gives the sparse-LU projection of the same fields to 1e-11 (its tolerance 1e-13 times
+    the mass matrix's condition number after diagonal scaling, O(10)), on a graded mesh of two
+    bodies; the mass matrix is assembled once per projection object."""
+    from scipy.sparse import linalg as spla
+    from skfem import asm
+
+    from fem import recovery
+
+    m = meshes.two_rings(3.0, 4.0, 4.0, 6.0, 0.6, h_fit=0.1)
+    names = m.body_names
+    mats = {names[0]: Material(E, NU), names[1]: Material(0.5 * E, 0.25)}
+    rng = np.random.default_rng(5)
+    u = rng.standard_normal(m.ndof) * 1e-3
+    sq = elasticity.stress_at_quadrature(m, mats, u)
+    proj = recovery.L2Projection(m)
+    S = recovery.nodal_stress(m, mats, u, proj)
+    M0 = proj._M
+    sb = proj.basis()
+    lu = spla.splu(asm(recovery._mass, sb).tocsc())
+    ref = np.stack([lu.solve(asm(recovery._load, sb, s=f)) for f in sq])
+    assert np.abs(S - ref).max() <= 1e-11 * np.abs(ref).max()
+    recovery.nodal_stress(m, mats, 2 * u, proj)
+    assert proj._M is M0
