@@ -5,6 +5,8 @@ scalar P2 DOF of node i is i (vertices first, then nverts + facet), as in :mod:`
 """
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 from scipy.sparse import linalg as spla
 from skfem import Basis, BilinearForm, ElementTriP2, LinearForm, asm
@@ -34,7 +36,7 @@ class L2Projection:
     dca160's default mesh (1.1 M nodes), 1.2–1.4 s per field, against 7.4 s for a sparse LU of M,
     the solutions equal to 1e-12 (docs/benchmarks.md)."""
 
-    rtol = 1e-13
+    rtol = 1e-13    # × the scaled matrix's condition number (O(10)) ≈ 1e-12 relative: below any reported digit
     maxiter = 1000
 
     def __init__(self, model: Model):
@@ -44,9 +46,9 @@ class L2Projection:
     def basis(self) -> Basis:
         return Basis(self.model.mesh, ElementTriP2(), quadrature=self.model.basis.quadrature)
 
-    def __call__(self, fields: np.ndarray, basis: Basis | None = None) -> np.ndarray:
+    def __call__(self, fields: np.ndarray) -> np.ndarray:
         """(k, nelements, nqp) fields at the vector basis' quadrature points → (k, nnodes)."""
-        sb = basis if basis is not None else self.basis()
+        sb = self.basis()
         if self._M is None:
             self._M = asm(_mass, sb).tocsr()
         M = self._M
@@ -56,7 +58,9 @@ class L2Projection:
         for f in fields:
             b = asm(_load, sb, s=f)
             x, info = spla.cg(M, b, rtol=self.rtol, atol=0.0, M=P, maxiter=self.maxiter)
-            if info != 0:   # not expected (bounded condition number): the exact factorisation
+            if info != 0:   # not expected (bounded condition number): say so, use the exact factorisation
+                warnings.warn(f"stress recovery: CG did not reach {self.rtol:g} in {self.maxiter} "
+                              f"iterations (info {info}); solved by sparse LU instead", RuntimeWarning)
                 x = spla.splu(M.tocsc()).solve(b)
             out.append(x)
         return np.stack(out)

@@ -19,8 +19,8 @@ update gets its penalty raised ×10 (adaptive penalty). An increment that fails 
 retried up to ``max_cutbacks`` times; then :class:`StepFailed` is raised with the residual history.
 A Newton loop whose residual stays within ``stall_factor`` × rtol for ``stall_iterations``
 iterations at a fixed active set without halving has reached the discretisation's floor and is
-accepted; the increment record lists the accepted floor (``accepted_at_floor``) and the summary
-counts them (``floor_accepts``), see :meth:`Problem._stalled`.
+accepted; the increment record lists the accepted residual (``accepted_at_floor``) and the
+summary counts such loops (``floor_accepts``), see :meth:`Problem._stalled`.
 """
 from __future__ import annotations
 
@@ -305,7 +305,7 @@ class Problem:
             act_now = np.concatenate([x.pn > 0 for x in st]) if st else np.zeros(0, bool)
             sets.append(act_now.tobytes())
             log.info("  newton %2d  |R|/ref %.3e  active %s  factorizations %d  t %.1f s", it, norm / ref,
-                     [int(np.sum(x.pn > 0)) for x in st], self.lin.stats["factorizations"],
+                     [int(np.count_nonzero(x.pn > 0)) for x in st], self.lin.stats["factorizations"],
                      time.perf_counter() - self._t0)
             if not np.isfinite(norm):
                 rec["reason"] = "non-finite residual"
@@ -324,7 +324,7 @@ class Problem:
                          "in %d iterations", mine[-1], max(mine[-s.stall_iterations:]), rtol, s.stall_iterations)
                 return True
             A, dA = self.saddle(Kc)
-            act = np.concatenate([x.pn > 0 for x in st]) if st else np.zeros(0, bool)
+            act = act_now
             self._refresh_if_active_set_moved(act)
             nfac = self.lin.stats["factorizations"]
             t0 = time.perf_counter()

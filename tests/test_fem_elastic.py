@@ -185,9 +185,7 @@ def test_stiffness_equals_scikit_fem_assembly(monkeypatch):
     from skfem import asm
 
     m = meshes.two_rings(3.0, 4.0, 4.0, 6.0, 0.6)
-    mats = {"inner": Material(E, NU), "outer": Material(0.5 * E, 0.25)}
-    names = m.body_names
-    mats = {names[0]: mats["inner"], names[1]: mats["outer"]}
+    mats = {m.body_names[0]: Material(E, NU), m.body_names[1]: Material(0.5 * E, 0.25)}
     monkeypatch.setattr(elasticity, "CHUNK", 50)
     K = elasticity.stiffness(m, mats, 2.5)
     lam, mu = elasticity.lame_fields(m, mats)
@@ -198,7 +196,8 @@ def test_stiffness_equals_scikit_fem_assembly(monkeypatch):
     assert m.mesh.nelements > 50 and len(set(m.body.tolist())) == 2
     # round-off: sums of ~10 products of O(1) gradients, relative to the largest entry
     assert abs(K - K_ref).max() <= 1e-13 * abs(K_ref).max()
-    # symmetric, and the rigid motions are in its null space
+    # symmetric, and the rigid motions are in its null space (|u| ≤ 6 mm, ~20 entries per row:
+    # round-off ≈ 1e-14 of the largest entry; 1e-10 leaves room and still catches a wrong term)
     assert abs(K - K.T).max() <= 1e-13 * abs(K_ref).max()
     X = m.node_coords()
     d = m.node_dofs(np.arange(X.shape[1]))
@@ -233,3 +232,7 @@ def test_l2_projection_by_cg_equals_the_direct_solve():
     assert np.abs(S - ref).max() <= 1e-11 * np.abs(ref).max()
     recovery.nodal_stress(m, mats, 2 * u, proj)
     assert proj._M is M0
+    proj.maxiter = 1   # CG cannot converge in one iteration: the LU fallback, and a warning saying so
+    with pytest.warns(RuntimeWarning, match="CG did not reach"):
+        S1 = recovery.nodal_stress(m, mats, u, proj)
+    assert np.abs(S1 - ref).max() <= 1e-11 * np.abs(ref).max()
