@@ -140,11 +140,19 @@ class ContactPair:
         return self._sdofs, vals
 
     def evaluate(self, u: np.ndarray) -> ContactState:
+        """The pair's state at u. A pair switched off (``enabled`` false) is not searched: no
+        point has a master, every node is open (its forces and tangent are zero either way)."""
         x = self.slave_points(u)
         shape = x.shape[1:]
         npts = x[0].size
         xf = x.reshape(2, -1)
         mfac = -np.ones(npts, dtype=np.int64)
+        if not self.enabled:
+            nn = self.node_xdof.size
+            return ContactState(g=np.full(shape, np.inf), p=np.zeros(shape), found=np.zeros(shape, bool),
+                                gn=np.full(nn, self.search_radius), pn=np.zeros(nn), node_ok=np.zeros(nn, bool),
+                                normal=np.zeros((2,) + shape), x=x, master_facet=mfac.reshape(shape),
+                                G=sparse.csr_matrix((npts, self.ndof)), dn=np.zeros(nn))
         if self.rigid:
             g, n, _ = self.master.gap(xf)
             found = np.ones(npts, dtype=bool)
@@ -176,69 +184,170 @@ class ContactPair:
                             gn=gn, pn=pn, node_ok=ok, normal=n.reshape(2, *shape), x=x,
                             master_facet=mfac.reshape(shape), G=G, dn=dn)
 
-    def _project(self, u: np.ndarray, xf: np.ndarray, k: int = 4):
-        """Closest points of slave points xf (2, n) on the deformed master facets."""
+    K_FIRST = 8   # nearest samples per point and size class of the first query (then ×4 where incomplete)
+
+    def _samples(self, xm: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, float]]:
+        """Points that represent the deformed master facets xm (2, 3, nfm) for the proximity
+        search, in classes of piece size: each facet cut into pieces no longer than h = max(median
+        facet chord, search radius / 4), a sample at the centre of each piece; the samples grouped
+        by their piece's half chord r in factors of 8 below the largest (four classes at most).
+        Returns per class the samples (2, ns), their facet and facet parameter ξ (ns,), and its
+        ``reach``, a bound of the distance from a sample to any point of its piece (the class's
+        largest r, +5 % for the arc's bulge). The classes keep the completeness margin local: on
+        dca160's default mesh the 1 µm flank-contact cores sit beside 25 µm facets, and one margin
+        for all needed hundreds of samples per loaded flank point (2 s per projection instead of
+        0.3 s)."""
+        L = np.linalg.norm(xm[:, 1] - xm[:, 0], axis=0)
+        h = max(float(np.median(L)), 0.25 * self.search_radius)
+        npc = np.maximum(1, np.ceil(L / h)).astype(np.int64)
+        fac = np.repeat(np.arange(L.size), npc)
+        i = np.arange(fac.size) - np.repeat(np.cumsum(npc) - npc, npc)
+        xi = (i + 0.5) / npc[fac]
+        pts = np.einsum("cif,if->cf", xm[:, :, fac], p2_line_shape(xi))
+        r = 1.05 * 0.5 * (L / npc)[fac]
+        cls = np.minimum(np.floor(np.log(r.max() / np.maximum(r, 1e-300)) / np.log(8.0)), 3).astype(int)
+        return [(pts[:, m], fac[m], xi[m], float(r[m].max())) for m in (cls == c for c in range(4)) if m.any()]
+
+    def _project(self, u: np.ndarray, xf: np.ndarray):
+        """Closest points of slave points xf (2, n) on the deformed master facets.
+
+        Returns (g, n, found, facet, ξ) per point. Candidates are the facets of the nearest
+        samples of each size class (:meth:`_samples`, a KD-tree per class), and the set is
+        checked for completeness: every point of a facet lies within its class's ``reach`` of
+        one of its samples, so a facet left out cannot be closer than the class's k-th sample
+        distance minus ``reach``. Points where that bound does not exclude a closer facet within
+        half the search radius are queried again with 4× the samples, until it does: on a graded
+        master (0.2 µm facets of a tip-contact core beside 25 µm ones) the nearest facet
+        midpoints can all be small facets while the foot point lies on the large one. Beyond half
+        the search radius (40 µm on dca160: far from any contact) the nearest samples are taken as
+        they are."""
         M = self.master
         xm = M.deformed_nodes(u)  # (2, 3, nfm)
-        mid = xm[:, 2, :]
-        Lmax = float(np.max(np.linalg.norm(xm[:, 1] - xm[:, 0], axis=0)))
-        tree = cKDTree(mid.T)
-        k = min(k, mid.shape[1])
-        dist, idx = tree.query(xf.T, k=k, distance_upper_bound=self.search_radius + Lmax)
-        if k == 1:
-            dist, idx = dist[:, None], idx[:, None]
+        classes = [(cKDTree(p.T), f, x, r) for p, f, x, r in self._samples(xm)]
         npts = xf.shape[1]
-        # only the points with a master facet in reach are projected (a third of the flank points
-        # of dca160: the rest face open tooth spaces)
-        rows = np.flatnonzero(np.isfinite(dist).any(axis=1))
-        g_out, n_out = np.zeros(npts), -np.repeat(self.slave.normal, self.nq, axis=1)
+        ns_all = np.repeat(self.slave.normal[:, :, None], self.nq, axis=2).reshape(2, -1)
+        g_out, n_out = np.zeros(npts), -ns_all.copy()
         found_out, m_out, xi_out = np.zeros(npts, bool), -np.ones(npts, np.int64), np.zeros(npts)
-        if rows.size == 0:
-            return g_out, n_out, found_out, m_out, xi_out
-        dist, idx, xs = dist[rows], idx[rows], xf[:, rows, None]
-        valid = np.isfinite(dist)
-        idc = np.where(valid, idx, 0)
-        P = xm[:, :, idc]  # (2, 3, nr, k)
-        xi = np.full(idc.shape, 0.5)
-        d2N = np.array([4.0, 4.0, -8.0])
-        tt = np.einsum("cipk,i->cpk", P, d2N)
-        for _ in range(8):   # Newton on the foot-point condition, until no ξ moves by 1e-12 (quadratic: exact)
-            N = p2_line_shape(xi)
-            dN = p2_line_shape_ds(xi)
-            xm_ = np.einsum("cipk,ipk->cpk", P, N)
-            t_ = np.einsum("cipk,ipk->cpk", P, dN)
-            r = xm_ - xs
-            f = np.sum(r * t_, axis=0)
-            df = np.sum(t_ * t_, axis=0) + np.sum(r * tt, axis=0)
-            new = np.clip(xi - f / df, 0.0, 1.0)
-            moved = float(np.abs(new - xi).max())
-            xi = new
-            if moved < 1e-12:
+        todo = np.arange(npts)
+        k = self.K_FIRST
+        while todo.size:
+            q = []    # per class: distances, facets, ξ0 of the k nearest samples, and the class's reach
+            for tree, fac, xis, r in classes:
+                kc = min(k, fac.size)
+                dist, idx = tree.query(xf[:, todo].T, k=kc, distance_upper_bound=self.search_radius + r)
+                if kc == 1:
+                    dist, idx = dist[:, None], idx[:, None]
+                ic = np.minimum(idx, fac.size - 1)
+                q.append((dist, np.where(np.isfinite(dist), fac[ic], 0), xis[ic], r, kc < fac.size))
+            dist = np.hstack([d for d, *_ in q])
+            # only the points with a master facet in reach are projected (a third of the flank points
+            # of dca160: the rest face open tooth spaces)
+            has = np.isfinite(dist).any(axis=1)
+            rows = todo[has]
+            if rows.size == 0:
                 break
-        N = p2_line_shape(xi)
-        dN = p2_line_shape_ds(xi)
-        xm_ = np.einsum("cipk,ipk->cpk", P, N)
-        t_ = np.einsum("cipk,ipk->cpk", P, dN)
-        t_ = t_ / np.linalg.norm(t_, axis=0)
-        sg = M.sign[idc]
-        nm = np.stack([t_[1], -t_[0]]) * sg
-        r = xs - xm_
-        d = np.linalg.norm(r, axis=0)
-        # slave normal (reference, rotated little): opposition test
-        ns = np.repeat(self.slave.normal[:, :, None], self.nq, axis=2).reshape(2, -1)[:, rows]
-        opp = np.sum(ns[:, :, None] * nm, axis=0) < -self.min_opposition
-        ok = valid & opp & (d <= self.search_radius)
-        dd = np.where(ok, d, np.inf)
-        j = np.argmin(dd, axis=1)
-        ar = np.arange(rows.size)
-        found = np.isfinite(dd[ar, j])
-        n = nm[:, ar, j]
-        found_out[rows] = found
-        n_out[:, rows[found]] = n[:, found]
-        g_out[rows] = np.sum(r[:, ar, j] * n, axis=0)
-        m_out[rows] = np.where(found, idc[ar, j], -1)
-        xi_out[rows] = xi[ar, j]
+            found, g, n, mf, xi, d = self._best_foot(
+                xm, xf[:, rows], dist[has], np.hstack([c for _, c, *_ in q])[has], ns_all[:, rows],
+                np.hstack([x for _, _, x, *_ in q])[has], np.concatenate([np.full(d.shape[1], r) for d, _, _, r, _ in q]))
+            # complete: in every class the k-th sample is so far that no facet left out can be
+            # closer than the point's foot point or half the search radius, whichever is nearer
+            bound = np.minimum(np.where(found, d, np.inf), 0.5 * self.search_radius)
+            more = np.zeros(rows.size, bool)
+            for dc, _, _, r, can in q:
+                last = dc[has, -1]
+                more |= can & np.isfinite(last) & (last < bound + r)
+            done = rows[~more]
+            found_out[done] = found[~more]
+            n_out[:, done[found[~more]]] = n[:, ~more][:, found[~more]]
+            g_out[done] = g[~more]
+            m_out[done] = np.where(found[~more], mf[~more], -1)
+            xi_out[done] = xi[~more]
+            todo = rows[more]
+            k *= 4
         return g_out, n_out, found_out, m_out, xi_out
+
+    def _best_foot(self, xm, xs, dist, cand, ns, xi0, reach):
+        """:meth:`_foot` on the candidates that can hold the nearest point: a candidate whose
+        lower bound (its sample distance − its class ``reach`` (per column)) exceeds the nearest
+        sample's distance cannot beat that sample's facet; the points whose result a dropped
+        candidate could still improve (the nearest facets do not oppose the slave) are redone
+        with all their candidates. Exact, and on the loaded default dca160 ≈ 4× fewer pairs."""
+        lb = dist - reach[None, :]
+        keep = np.isfinite(dist) & (lb <= np.min(dist, axis=1, keepdims=True))
+        out = list(self._foot(xm, xs, np.where(keep, dist, np.inf), cand, ns, xi0))
+        found, d = out[0], out[5]
+        lb_out = np.min(np.where(~keep & np.isfinite(dist), lb, np.inf), axis=1)
+        redo = np.flatnonzero(lb_out < np.where(found, d, self.search_radius))
+        if redo.size:
+            again = self._foot(xm, xs[:, redo], dist[redo], cand[redo], ns[:, redo], xi0[redo])
+            for o, a in zip(out, again):
+                o[..., redo] = a
+        return tuple(out)
+
+    def _foot(self, xm: np.ndarray, xs: np.ndarray, dist: np.ndarray, idx: np.ndarray, ns: np.ndarray,
+              xi0: np.ndarray):
+        """The best foot point of points xs (2, nr) among their candidate facets idx (nr, k)
+        (``dist`` inf: no candidate): Newton on the foot-point condition (x_m(ξ) − x_s)·t(ξ) = 0
+        in ξ ∈ [0, 1] from the candidate sample's ξ0, then the nearer of it and the facet's two
+        ends (the squared distance on a facet is smallest at a stationary point or an end, and
+        Newton may stop at a maximum or be clipped); a candidate counts if its normal opposes the
+        slave's (n_s·n_m < −min_opposition) and it lies within the search radius. Returns found,
+        g, n, facet, ξ, distance per point. The facet is the quadratic x(ξ) = a + bξ + cξ²
+        (a = x0, b = 4x_mid − 3x0 − x1, c = 2(x0 + x1 − 2x_mid)), evaluated per (point,
+        candidate) pair of the valid ones only."""
+        M = self.master
+        nr, k = idx.shape
+        valid = np.isfinite(dist)
+        pv, cv = np.nonzero(valid)            # the valid (point, candidate) pairs
+        fv = idx[pv, cv]
+        x0, x1, x2 = xm[:, 0, fv], xm[:, 1, fv], xm[:, 2, fv]
+        a = x0 - xs[:, pv]                    # relative to the slave point
+        b = 4.0 * x2 - 3.0 * x0 - x1
+        c = 2.0 * (x0 + x1 - 2.0 * x2)
+        xi = xi0[pv, cv].copy()
+        act = np.arange(xi.size)
+        for _ in range(12):   # Newton on the pairs still moving (a quadratic facet: a few iterations)
+            if act.size == 0:
+                break
+            s_ = xi[act]
+            aa, bb, cc = a[:, act], b[:, act], c[:, act]
+            t0, t1 = bb[0] + 2 * cc[0] * s_, bb[1] + 2 * cc[1] * s_
+            r0 = aa[0] + s_ * (bb[0] + s_ * cc[0])
+            r1 = aa[1] + s_ * (bb[1] + s_ * cc[1])
+            f = r0 * t0 + r1 * t1
+            df = t0 * t0 + t1 * t1 + 2 * (r0 * cc[0] + r1 * cc[1])
+            step = np.where(df > 0, f / np.where(df > 0, df, 1.0), np.sign(f) * 0.5)  # not convex: towards the descent end
+            new = np.clip(s_ - step, 0.0, 1.0)
+            moving = np.abs(new - s_) >= 1e-12
+            xi[act] = new
+            act = act[moving]
+
+        def rel(s_):   # x(ξ) − x_s
+            return a + s_ * (b + s_ * c)
+
+        d2 = np.stack([np.sum(rel(xi) ** 2, axis=0), np.sum(a ** 2, axis=0), np.sum(rel(1.0) ** 2, axis=0)])
+        xi = np.choose(np.argmin(d2, axis=0), [xi, 0.0, 1.0])
+        r = -rel(xi)                           # x_s − x_m
+        t_ = b + 2 * c * xi
+        t_ = t_ / np.linalg.norm(t_, axis=0)
+        nm = np.stack([t_[1], -t_[0]]) * M.sign[fv]
+        d = np.linalg.norm(r, axis=0)
+        opp = np.sum(ns[:, pv] * nm, axis=0) < -self.min_opposition
+        ok = opp & (d <= self.search_radius)
+        dd = np.full((nr, k), np.inf)
+        dd[pv[ok], cv[ok]] = d[ok]
+        j = np.argmin(dd, axis=1)
+        ar = np.arange(nr)
+        found = np.isfinite(dd[ar, j])
+        pos = np.full((nr, k), -1, dtype=np.int64)
+        pos[pv, cv] = np.arange(pv.size)
+        sel = pos[ar, j]
+        sel_ok = np.where(found, sel, 0)
+        n = np.where(found, nm[:, sel_ok], 0.0)
+        g = np.where(found, np.sum(r[:, sel_ok] * nm[:, sel_ok], axis=0), 0.0)
+        facet = np.where(found, fv[sel_ok], 0)
+        xi_out = np.where(found, xi[sel_ok], 0.0)
+        return found, g, n, facet, xi_out, np.where(found, d[sel_ok], np.inf)
 
     # ------------------------------------------------------------------ algebra
     def forces_and_tangent(self, st: ContactState) -> tuple[np.ndarray, sparse.csr_matrix]:
@@ -251,6 +360,11 @@ class ContactPair:
         if self.mirror is not None:
             return self._with_turned(f), self._turned_matrix(Kc)
         return f, Kc
+
+    def force(self, st: ContactState) -> np.ndarray:
+        """Contact force on the DOFs Gᵀ(w p) (N), without the tangent."""
+        f = st.G.T @ (self.w * st.p).ravel()
+        return self._with_turned(f) if self.mirror is not None else f
 
     # ------------------------------------------------------------------ the half-turn model
     # With ``mirror`` (π, the permutation of the DOFs that the half turn R_π: X → −X induces; a

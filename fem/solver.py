@@ -380,20 +380,23 @@ class Problem:
         linear constraint manifold), so s is monotone along the Newton direction; this stops the
         cycling of the semi-smooth Newton between "all in" and "all out" active sets on flexible
         bodies, where the pressures are tiny and the gap's curvature over one step exceeds p/ε.
-        """
-        def slope(a):
-            R, _, _, _, _ = self.residual(self.q + a * dq, mu, f_ext)
-            return float(R @ dq), R
 
-        s0 = float(R0 @ dq) if R0 is not None else slope(0.0)[0]
-        s1, R1 = slope(1.0)
+        Only the contact forces are evaluated along the line: the rest of R is affine in q, so
+        s(α) = R0·dq + α·dqᵀK_T dq + (f_c(q) − f_c(q + α·dq))·T dq with one product K_T dq per
+        search (K_T = TᵀKT plus the q springs; R0 the residual at q with the new μ).
+        """
+        if R0 is None:
+            R0 = self.residual(self.q, mu, f_ext)[0]
+        slope, R_at = self._slope(dq, R0)
+        s0 = float(R0 @ dq)
+        s1, f1 = slope(1.0)
         if s0 >= 0 or s1 <= 0:
             return 1.0
         if self.full_step_if_residual_drops:
             # R_start: the residual at the start of the iteration (q, its μ), if the caller has it
             if R_start is None:
                 R_start = self.residual(self.q, self.mu, f_ext)[0]
-            if np.linalg.norm(R1) < np.linalg.norm(R_start):
+            if np.linalg.norm(R_at(1.0, f1)) < np.linalg.norm(R_start):
                 return 1.0  # overshoots the energy minimum along dq, but activates the new contacts
         a0, a1, side = 0.0, 1.0, 0
         for _ in range(maxit):
@@ -412,6 +415,35 @@ class Problem:
                     s0 *= 0.5
                 side = 1
         return a
+
+    def _slope(self, dq: np.ndarray, R0: np.ndarray):
+        """The line search's functions along q + α·dq: ``slope(α)`` → (R(q + α·dq)·dq, the
+        contact force there) and ``R_at(α, f)`` → the residual vector, from R0 = R(q) (with the
+        iteration's μ) and one product K_T dq: the rest of R is affine in q."""
+        w = self.dofmap.T @ dq
+        KTdq = self.KT @ dq
+        held = list(self.held)   # their rows have no residual (and dq is 0 there)
+        fc0 = self._contact_force(self.u())
+        s0, c1 = float(R0 @ dq), float(KTdq @ dq)
+
+        def slope(a: float):
+            fa = self._contact_force(self.u(self.q + a * dq))
+            return s0 + a * c1 + float((fc0 - fa) @ w), fa
+
+        def R_at(a: float, fa: np.ndarray) -> np.ndarray:
+            R = R0 + a * KTdq + self.dofmap.T.T @ (fc0 - fa)
+            if held:
+                R[held] = 0.0
+            return R
+
+        return slope, R_at
+
+    def _contact_force(self, u: np.ndarray) -> np.ndarray:
+        """Σ of the pairs' contact forces at u (N, full DOF space), without their tangents."""
+        fc = np.zeros(self.K.shape[0])
+        for p, x in zip(self.pairs, self.states(u)):
+            fc += p.force(x)
+        return fc
 
     def increment(self, f_ext: np.ndarray, rec: dict) -> bool:
         """Newton + Uzawa at fixed load until residual, penetration and multipliers are converged."""

@@ -12,7 +12,7 @@ from fem.material import Material
 from fem.recovery import nodal_stress, von_mises
 from fem.rigid import RigidPlane
 from fem.solver import Problem, Settings, Step
-from fem.surface import Surface
+from fem.surface import Surface, p2_line_shape
 
 E, NU = 206000.0, 0.3
 
@@ -215,3 +215,70 @@ def test_points_without_a_master_drop_out_of_the_node_gap():
     beyond = rn > 11.0 + 1e-9
     assert np.all(st.pn[beyond] == 0) and np.all(~st.node_ok[beyond])
     assert np.all(st.p[~st.found] == 0)
+
+
+def _arc_surface(R: float, th: np.ndarray, dof0: int, outward: float) -> tuple[Surface, int]:
+    """P2 facets on the circle of radius R (mm) between the polar angles ``th`` (rad, from +Y
+    towards +X), with their own DOFs from ``dof0``; ``outward`` = +1: normal away from the centre."""
+    t0, t1 = th[:-1], th[1:]
+    nf, nv = t0.size, th.size
+    pt = lambda t: R * np.stack([np.sin(t), np.cos(t)])
+    X = np.stack([pt(t0), pt(t1), pt(0.5 * (t0 + t1))], axis=1)
+    vd, md = dof0 + 2 * np.arange(nv), dof0 + 2 * nv + 2 * np.arange(nf)
+    dofs = np.stack([np.stack([vd[:-1], vd[1:], md]), np.stack([vd[:-1], vd[1:], md]) + 1])
+    nrm = outward * np.stack([np.sin(0.5 * (t0 + t1)), np.cos(0.5 * (t0 + t1))])
+    d = X[:, 1] - X[:, 0]
+    sign = np.sign(np.sum(np.stack([d[1], -d[0]]) * nrm, axis=0))
+    return Surface(np.arange(nf), X, dofs, nrm, sign, R * (t1 - t0)), dof0 + 2 * (nv + nf)
+
+
+def test_closest_point_on_a_graded_master_matches_the_exact_foot_point():
+    """A master arc (R = 5 mm) of 25 µm facets with a 5 µm stretch of 0.2 µm ones (a tip-contact
+    core beside the flank, as on dca160's default mesh), and slave points 0.5 µm above it over
+    both junctions. Beside a junction the four nearest facet midpoints are all small facets while
+    the foot point lies on the large one (measured before the completeness check: feet up to
+X. Every point must find the exact foot point
+    of the circle: its radial projection, gap |x| − R. Tolerance 1e-8 mm: the P2 facet deviates
+    from the circle by ≈ (L/2)⁴/R³ ≈ 2e-10 mm on the 25 µm facets."""
+    R = 5.0
+    big = 0.025 / R
+    th_m = np.concatenate([np.arange(-0.05, 0.0, big), np.linspace(0.0, 0.005 / R, 26),
+                           np.arange(0.005 / R + big, 0.05 + 1e-12, big)])
+    master, n1 = _arc_surface(R, th_m, 0, +1.0)
+    slave, n2 = _arc_surface(R + 0.5e-3, np.linspace(-0.002, 0.004, 61), n1, -1.0)
+    pair = ContactPair("graded", slave, master, 1.0, n2, eps=1.0, search_radius=0.01)
+    u = np.zeros(n2)
+    xf = pair.slave_points(u).reshape(2, -1)
+    g, n, found, facet, xi = pair._project(u, xf)
+    assert found.all()
+    foot = np.einsum("cif,if->cf", master.X[:, :, facet], p2_line_shape(xi))
+    exact = R * xf / np.hypot(*xf)
+    assert np.abs(foot - exact).max() < 1e-8
+    assert np.abs(g - (np.hypot(*xf) - R)).max() < 1e-8
+    assert np.abs(n - xf / np.hypot(*xf)).max() < 1e-8
+
+
+def test_line_search_slope_equals_the_full_residual():
+    """The line search evaluates only the contact forces along q + α·dq and takes the rest of
+    R from R(q) and one product K_T dq (``Problem._slope``); on the solved Hertz disc, with a
+    q spring and a held column added, slope and residual vector must equal the full residual's
+    R(q + α·dq)·dq and R(q + α·dq) for steps that open and close contact nodes. Tolerance 1e-9
+    of the terms' size: the two differ by the round-off of the affine split."""
+    m, pair, pr = _hertz(10.0, 1.0, 0.05)
+    f = np.zeros(pr.dofmap.nq)
+    pr.set_q_spring(3, 1e4)
+    pr.hold(5)
+    rng = np.random.default_rng(0)
+    R0 = pr.residual(pr.q, pr.mu, f)[0]
+    for scale in (1e-4, 1e-3):            # mm: against the 0.04 mm approach, nodes switch
+        dq = scale * rng.standard_normal(pr.dofmap.nq)
+        dq[5] = 0.0                        # a held column does not move (Newton keeps it)
+        slope, R_at = pr._slope(dq, R0)
+        for a in (0.3, 1.0):
+            R = pr.residual(pr.q + a * dq, pr.mu, f)[0]
+            s, fa = slope(a)
+            ref = np.linalg.norm(R) * np.linalg.norm(dq) + abs(float(R0 @ dq))
+            assert abs(s - float(R @ dq)) <= 1e-9 * ref
+            assert np.linalg.norm(R_at(a, fa) - R) <= 1e-9 * np.linalg.norm(R0)
+    st0, st1 = pair.evaluate(pr.u()), pair.evaluate(pr.u(pr.q + dq))
+    assert np.sum((st0.pn > 0) != (st1.pn > 0)) > 0   # the last step did switch contact nodes
