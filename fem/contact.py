@@ -215,12 +215,11 @@ class ContactPair:
         samples of each size class (:meth:`_samples`, a KD-tree per class), and the set is
         checked for completeness: every point of a facet lies within its class's ``reach`` of
         one of its samples, so a facet left out cannot be closer than the class's k-th sample
-        distance minus ``reach``. Points where that bound does not exclude a closer facet within
-        half the search radius are queried again with 4× the samples, until it does: on a graded
-        master (0.2 µm facets of a tip-contact core beside 25 µm ones) the nearest facet
-        midpoints can all be small facets while the foot point lies on the large one. Beyond half
-        the search radius (40 µm on dca160: far from any contact) the nearest samples are taken as
-        they are."""
+        distance minus ``reach``. Points where that bound does not exclude a closer facet (or,
+        with none found, one within the search radius) are queried again with 4× the samples,
+        until it does: on a graded master (0.2 µm facets of a tip-contact core beside 25 µm ones)
+        the nearest facet midpoints can all be small facets while the foot point lies on the
+        large one."""
         M = self.master
         xm = M.deformed_nodes(u)  # (2, 3, nfm)
         classes = [(cKDTree(p.T), f, x, r) for p, f, x, r in self._samples(xm)]
@@ -250,8 +249,8 @@ class ContactPair:
                 xm, xf[:, rows], dist[has], np.hstack([c for _, c, *_ in q])[has], ns_all[:, rows],
                 np.hstack([x for _, _, x, *_ in q])[has], np.concatenate([np.full(d.shape[1], r) for d, _, _, r, _ in q]))
             # complete: in every class the k-th sample is so far that no facet left out can be
-            # closer than the point's foot point or half the search radius, whichever is nearer
-            bound = np.minimum(np.where(found, d, np.inf), 0.5 * self.search_radius)
+            # closer than the point's foot point (or, with none found, within the search radius)
+            bound = np.where(found, d, self.search_radius)
             more = np.zeros(rows.size, bool)
             for dc, _, _, r, can in q:
                 last = dc[has, -1]
