@@ -184,7 +184,9 @@ class ContactPair:
                             gn=gn, pn=pn, node_ok=ok, normal=n.reshape(2, *shape), x=x,
                             master_facet=mfac.reshape(shape), G=G, dn=dn)
 
-    K_FIRST = 8   # nearest samples per point and size class of the first query (then ×4 where incomplete)
+    # nearest samples per point and size class of the first query (then ×4 where incomplete): 8
+    # timed fastest of 4, 6, 8 on the loaded default dca160 (0.36, 0.34, 0.30 s per projection)
+    K_FIRST = 8
 
     def _samples(self, xm: np.ndarray) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, float]]:
         """Points that represent the deformed master facets xm (2, 3, nfm) for the proximity
@@ -193,7 +195,8 @@ class ContactPair:
         by their piece's half chord r in factors of 8 below the largest (four classes at most).
         Returns per class the samples (2, ns), their facet and facet parameter ξ (ns,), and its
         ``reach``, a bound of the distance from a sample to any point of its piece (the class's
-        largest r, +5 % for the arc's bulge). The classes keep the completeness margin local: on
+        largest r, +5 % for the arc's bulge; the pieces are equal in ξ, so equal in chord while
+        the facet's midpoint node stays near its centre). The classes keep the completeness margin local: on
         dca160's default mesh the 1 µm flank-contact cores sit beside 25 µm facets, and one margin
         for all needed hundreds of samples per loaded flank point (2 s per projection instead of
         0.3 s)."""
@@ -350,15 +353,11 @@ class ContactPair:
 
     # ------------------------------------------------------------------ algebra
     def forces_and_tangent(self, st: ContactState) -> tuple[np.ndarray, sparse.csr_matrix]:
-        """Contact force on the DOFs Gᵀ(w p) (N) and the tangent (N/mm)."""
-        wp = (self.w * st.p).ravel()
-        f = st.G.T @ wp
+        """Contact force on the DOFs Gᵀ(w p) (N, :meth:`force`) and the tangent (N/mm)."""
         act = st.pn > 0
         GW = (self.W[act] @ st.G).tocsr()  # ∂G_j/∂u of active nodes (unfound points: zero rows)
         Kc = (GW.T @ sparse.diags(self.eps[act] / st.dn[act]) @ GW).tocsr()
-        if self.mirror is not None:
-            return self._with_turned(f), self._turned_matrix(Kc)
-        return f, Kc
+        return self.force(st), (self._turned_matrix(Kc) if self.mirror is not None else Kc)
 
     def force(self, st: ContactState) -> np.ndarray:
         """Contact force on the DOFs Gᵀ(w p) (N), without the tangent."""

@@ -220,10 +220,12 @@ class Problem:
         fc = np.zeros(self.K.shape[0])
         Kc = None
         for p, s in zip(self.pairs, st):
+            if not with_tangent:
+                fc += p.force(s)
+                continue
             f, k = p.forces_and_tangent(s)
             fc += f
-            if with_tangent:
-                Kc = k if Kc is None else Kc + k
+            Kc = k if Kc is None else Kc + k
         T = self.dofmap.T
         Ku = self.K @ u
         R = T.T @ (Ku - fc) - f_ext + self.cscale * (self.Cq.T @ mu)
@@ -546,8 +548,7 @@ class Problem:
         t = self.dofmap.tied
         if t.size:
             u = self.u()
-            fc = sum((p.forces_and_tangent(x)[0] for p, x in zip(self.pairs, self.states(u))),
-                     np.zeros(self.K.shape[0]))
+            fc = self._contact_force(u)
             if f_nodal is not None:
                 fc = fc + f_nodal
             r[t] = -(self.K @ u - fc)[t]   # the rows' share at these DOFs included
