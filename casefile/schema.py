@@ -192,6 +192,10 @@ class FEA:
     symmetry: str = _f(str, "must be 'auto' (solve on one half when the mesh, the cam and the tooth counts are "
                        "symmetric under the half turn, mesh.symmetry = 'half') or 'off' (solve the whole ring)",
                        lambda v: v in ("auto", "off"), default="auto")
+    kinematics: str = _f(str, "must be 'nonlinear' (large rotations, small strains: total Lagrangian, "
+                         "Green–Lagrange strain, St Venant–Kirchhoff) or 'linear' (infinitesimal strain, "
+                         "kept for comparison: it misplaces the rim on the cam by µm)",
+                         lambda v: v in ("nonlinear", "linear"), default="nonlinear")
 
 
 _size = lambda v: v >= 0  # noqa: E731
@@ -405,7 +409,7 @@ ADVANCED: dict[str, tuple[str, ...]] = {
              "flank_core_radius", "flank_core_gap_um", "interference_tol_um", "min_angle_deg", "max_aspect",
              "symmetry"),
     "fea": ("max_penetration_um", "pressure_rtol", "assembly_increments", "load_increments", "newton_rtol",
-            "newton_max_iter", "max_cutbacks", "penalty_factor", "insert_tol_um", "symmetry"),
+            "newton_max_iter", "max_cutbacks", "penalty_factor", "insert_tol_um", "symmetry", "kinematics"),
 }
 
 

@@ -30,8 +30,10 @@ def lame_fields(model: Model, materials: dict[str, Material]) -> tuple[np.ndarra
 CHUNK = 65536   # elements per block of element matrices (bounds the temporary arrays to ~0.5 GB)
 
 
-def stiffness(model: Model, materials: dict[str, Material], thickness: float) -> sparse.csr_matrix:
-    """Global stiffness K (N/mm) of all bodies, plane stress with out-of-plane ``thickness`` (mm).
+def stiffness(model: Model, materials: dict[str, Material], thickness: float,
+              elements: np.ndarray | None = None) -> sparse.csr_matrix:
+    """Global stiffness K (N/mm) of all bodies (or of the ``elements`` given), plane stress with
+    out-of-plane ``thickness`` (mm).
 
     The element matrices K_e,ij = Σ_q t·w_q (λ* tr ε_i tr ε_j + 2μ (ε_xx,i ε_xx,j + ε_yy,i ε_yy,j)
     + μ γ_i γ_j) of the basis' shape-function gradients at its quadrature points (w_q: the basis'
@@ -40,11 +42,12 @@ def stiffness(model: Model, materials: dict[str, Material], thickness: float) ->
     :func:`elasticity_form` (to round-off), 4× faster on dca160's meshes (docs/benchmarks.md)."""
     lam, mu = lame_fields(model, materials)
     b = model.basis
-    ne = model.mesh.nelements
+    sel = np.arange(model.mesh.nelements) if elements is None else np.asarray(elements, dtype=np.int64)
+    ne = sel.size
     nl = len(b.basis)
     data = np.empty((ne, nl, nl))
     for a in range(0, ne, CHUNK):
-        e = slice(a, min(ne, a + CHUNK))
+        e = sel[a:a + CHUNK] if elements is not None else slice(a, min(ne, a + CHUNK))
         G = np.stack([bf[0].grad[:, :, e] for bf in b.basis])   # (nl, 2, 2, nc, nq): ∂u_c/∂x_j
         exx, eyy, gxy = G[:, 0, 0], G[:, 1, 1], G[:, 0, 1] + G[:, 1, 0]
         tr = exx + eyy
@@ -55,9 +58,9 @@ def stiffness(model: Model, materials: dict[str, Material], thickness: float) ->
             right = (f * (w * coef[e, None])[None]).transpose(1, 2, 0)         # (nc, nq, nl)
             return np.matmul(left, right)
 
-        data[e] = block(tr, lam) + block(exx, 2 * mu) + block(eyy, 2 * mu) + block(gxy, mu)
+        data[a:a + CHUNK] = block(tr, lam) + block(exx, 2 * mu) + block(eyy, 2 * mu) + block(gxy, mu)
     idx = np.int32 if b.N < 2**31 else np.int64
-    d = b.element_dofs.T.astype(idx)                                  # (ne, nl)
+    d = b.element_dofs.T[sel].astype(idx)                             # (ne, nl)
     rows = np.broadcast_to(d[:, :, None], data.shape).ravel()
     cols = np.broadcast_to(d[:, None, :], data.shape).ravel()
     return sparse.coo_matrix((data.ravel(), (rows, cols)), shape=(b.N, b.N)).tocsr()

@@ -49,6 +49,7 @@ from .resolution import contact_zones
 from .recovery import L2Projection, facet_trace, nodal_stress, principal, von_mises
 from .rigid import CamContour
 from .solver import Problem, Settings, Step
+from .total_lagrangian import TotalLagrangian
 from .symmetry import half_turn_pairs
 from .surface import Surface, p2_line_shape
 
@@ -92,6 +93,12 @@ class GearFEA:
         t1 = time.perf_counter()
         mats = {"fs": Material(f.E_fs, f.nu_fs), "cs": Material(f.E_cs, f.nu_cs)}
         K = elasticity.stiffness(model, mats, f.face_width)
+        # geometrically nonlinear (fea.kinematics): both bodies' internal forces total Lagrangian;
+        # the tangent reassembled on the FS, whose rim the cam turns by ≈ 2w0/r_m (0.03 rad on
+        # dca160); the CS's tangent is its linear stiffness (its displacement gradients stay
+        # ≤ ~1e-3: a Newton contraction of that size, the residual and so the solution exact)
+        elastic = (TotalLagrangian(model, mats, f.face_width, tangent_elements=model.body_elements("fs"))
+                   if f.kinematics == "nonlinear" else None)
         t2 = time.perf_counter()
         bore = Surface.from_model(model, "fs_bore")
         cb = ConstraintBuilder(model.ndof)
@@ -148,7 +155,7 @@ class GearFEA:
                             max_newton=f.newton_max_iter, max_cutbacks=f.max_cutbacks)
         th = dm.extra["theta_cs"]
         pr = Problem(K, dm, [cam, fl], settings, step_caps={th: 2e-3}, held={th},
-                     label=f"{case.name}/{Path(mesh_path).parent.parent.name}")
+                     label=f"{case.name}/{Path(mesh_path).parent.parent.name}", elastic=elastic)
         timings = {"load_mesh_s": t1 - t0, "stiffness_s": t2 - t1, "setup_s": time.perf_counter() - t2}
         symmetry = {"half_turn": sym is not None, "pairs": 0 if sym is None else int(sym[0].size),
                     "solved_dofs": int(dm.nq), "dofs": int(model.ndof)}
@@ -294,6 +301,12 @@ class GearFEA:
         return lo
 
     # ---------------------------------------------------------------- metrics
+    def stress_at_quadrature(self, u: np.ndarray) -> np.ndarray:
+        """(3, ne, nq) σxx, σyy, τxy (MPa) at the quadrature points: Cauchy stresses of the
+        nonlinear model (global frame, at the material points), the linear stresses otherwise."""
+        el = self.problem.elastic
+        return el.stress(u) if el is not None else elasticity.stress_at_quadrature(self.model, self.materials, u)
+
     @property
     def whole_flanks(self) -> ContactPair:
         """The flank pair on the whole FS flank surface (for metrics)."""
@@ -325,7 +338,8 @@ class GearFEA:
         u = pr.u()
         if self._projection is None:
             self._projection = L2Projection(model)
-        S = nodal_stress(model, self.materials, u, self._projection)
+        sq = self.stress_at_quadrature(u)
+        S = nodal_stress(model, self.materials, u, self._projection, stress_q=sq)
         vm = von_mises(S)
         s1, s2 = principal(S)
         X = model.node_coords()
@@ -392,6 +406,7 @@ class GearFEA:
             # the fixed rigid cam reacts a moment on the FS (ideal frictionless value: T·(zc−zf)/zc)
             "cam_torque_on_fs_Nmm": self.cam.torque(st_cam),
             "cam_contact_arc_deg": float(self._cam_arc(st_cam)),
+            **self._bore_on_cam(st_cam),
             "excluded_at_insertion": self.excluded_at_insertion,
             "backlash_closed_rad": self.backlash_closed_rad,   # CS rotated to first contact before the torque
             **self._tip_hertz(force),
@@ -401,7 +416,7 @@ class GearFEA:
         }
         out.update(stress_maxima.fea_summary(case, model, self.materials, u, flanks.slave.X[:, 2],
                                              flanks.slave.length, st_fl.p, Fq.sum(axis=1), ft,
-                                             flanks.master.X, np.flatnonzero(loaded)))
+                                             flanks.master.X, np.flatnonzero(loaded), stress_q=sq))
         out["tip_clearance_minor_axis"] = self.tip_clearance(u)
         th = float(pr.q[self.theta_col])
         out["theta_cs_rad"] = th
@@ -464,12 +479,36 @@ class GearFEA:
         w = self.cam.w / self.case.fea.face_width
         return float(np.degrees(np.sum(w[on]) / (self.case.r_m - self.case.gear.t / 2)))
 
-    def _nodal_pressure(self, st, pair: ContactPair, out: np.ndarray) -> None:
-        """Vertex pressures P_j, and the P1 midpoint value on slave facets, into a nodal array."""
+    def _bore_on_cam(self, st) -> dict:
+        """Where the bore sits on the cam: the contact extent from the major axis (deg; the largest
+        angle of a bore node carrying any pressure, the mean over the four half-lobes) and the
+        bore–cam gap at the minor axis (µm; the nodal gap of the bore node nearest each end of
+        the minor axis, the mean of the two). A geometrically linear ring lifts off the cam by µm
+        there (its first-order-inextensible rim is too long for the cam, docs/fem.md)."""
+        Xn = self.model.node_coords()[:, self._vertex_nodes(self.cam)]
+        ang = np.degrees(np.arctan2(Xn[0], Xn[1]))            # from +Y (major axis) towards +X
+        on = st.pn > 0
+        ext = []
+        for lo, hi in ((0, 90), (-90, 0), (90, 180), (-180, -90)):
+            sel = (ang >= lo) & (ang <= hi) & on
+            if sel.any():
+                a = np.abs(ang[sel])
+                ext.append(float(np.max(np.minimum(a, 180 - a))))
+        minor = [int(np.argmin(np.abs(ang - 90))), int(np.argmin(np.abs(ang + 90)))]
+        return {"cam_contact_extent_deg": float(np.mean(ext)) if ext else 0.0,
+                "bore_cam_gap_minor_axis_um": float(1e3 * np.mean(st.gn[minor])),
+                "bore_nodes_in_contact": int(on.sum())}
+
+    def _vertex_nodes(self, pair: ContactPair) -> np.ndarray:
+        """P2 node index of each multiplier node of a pair (its slave vertices, in the pair's order)."""
         b = self.model.basis
         inv = np.empty(b.N, dtype=np.int64)
         inv[b.nodal_dofs[0]] = np.arange(b.nodal_dofs.shape[1])
-        v = inv[pair.node_xdof]
+        return inv[pair.node_xdof]
+
+    def _nodal_pressure(self, st, pair: ContactPair, out: np.ndarray) -> None:
+        """Vertex pressures P_j, and the P1 midpoint value on slave facets, into a nodal array."""
+        v = self._vertex_nodes(pair)
         out[v] = np.maximum(out[v], st.pn)
         nv = self.model.mesh.nvertices
         mid = 0.5 * (st.pn[pair.node_of[0]] + st.pn[pair.node_of[1]])

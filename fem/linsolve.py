@@ -23,6 +23,30 @@ from scipy.sparse import linalg as spla
 from .factor import Cholesky, upper_csr
 
 
+class UpperPart:
+    """A symmetric matrix given by its upper triangle ``U`` (CSR, diagonal included) whose pattern
+    is the same object ``pattern`` on every call (e.g. the tangent of the geometrically nonlinear
+    bodies, :meth:`fem.total_lagrangian.TotalLagrangian.tangent_upper`): its positions in an
+    analysed layout are looked up once per pattern and analysis, its values scattered per call.
+    Its rows and columns lie in the leading ``U.shape[0]`` unknowns of the system."""
+
+    def __init__(self, U: sparse.csr_matrix, pattern: object):
+        self.U, self.pattern = U, pattern
+        self._diag = U.diagonal()
+
+    @property
+    def n(self) -> int:
+        return self.U.shape[0]
+
+    def matvec(self, v: np.ndarray) -> np.ndarray:
+        """(U + Uᵀ − diag U) v on the leading n entries of v (zero beyond)."""
+        n = self.n
+        x = v[:n]
+        y = np.zeros_like(v)
+        y[:n] = self.U @ x + self.U.T @ x - self._diag * x
+        return y
+
+
 class AnalysedPattern:
     """One :class:`~fem.factor.Cholesky` analysed on a pattern that grows to the union of the
     patterns of the matrices factorised through it.
@@ -53,6 +77,7 @@ class AnalysedPattern:
         self.log: list[dict] = []  # one record per analysis: entries added, ordering kept, factor nonzeros, time
         self._keys = None          # sorted int64 keys row·n + col of the analysed pattern
         self._base = None          # [source matrix, its upper CSR, positions in the layout]
+        self._extra = None         # (pattern, keys it was found in, positions) of an UpperPart
 
     @staticmethod
     def _key(U: sparse.csr_matrix) -> np.ndarray:
@@ -69,10 +94,28 @@ class AnalysedPattern:
         p = np.minimum(np.searchsorted(self._keys, key), self._keys.size - 1)
         return p if np.array_equal(self._keys[p], key) else None
 
+    def _extra_positions(self, extra: UpperPart | None, n: int):
+        """Positions of ``extra``'s entries in the analysed layout (kept per pattern and analysis;
+        None if one is not in it), and its upper CSR padded to n."""
+        if extra is None:
+            return None, np.zeros(0, dtype=np.int64)
+        E = extra.U
+        if E.shape[0] != n:
+            E = sparse.csr_matrix((E.data, E.indices, np.concatenate([E.indptr, np.full(n - E.shape[0], E.indptr[-1])])),
+                                  shape=(n, n))
+        c = self._extra
+        if c is not None and c[0] is extra.pattern and c[1] is self._keys:
+            return E, c[2]
+        pos = self._positions(E)
+        if pos is not None:
+            self._extra = (extra.pattern, self._keys, pos)
+        return E, pos
+
     def factor(self, A: sparse.spmatrix, delta: sparse.spmatrix | None = None,
-               hint: Callable[[], sparse.spmatrix] | None = None) -> Cholesky:
-        """Numeric factorisation of A + delta (symmetric; upper triangles are read); returns the
-        factor. ``hint()``: a pattern (values ignored) added to the union when an analysis is due."""
+               hint: Callable[[], sparse.spmatrix] | None = None, extra: UpperPart | None = None) -> Cholesky:
+        """Numeric factorisation of A + delta + extra (symmetric; upper triangles are read);
+        returns the factor. ``hint()``: a pattern (values ignored) added to the union when an
+        analysis is due; ``extra``: a fixed-pattern part given by its upper triangle."""
         if self._base is None or self._base[0] is not A:
             if self._keys is not None and A.shape[0] != self.chol.n:
                 self._keys = None
@@ -81,8 +124,10 @@ class AnalysedPattern:
         U, pos = self._base[1], self._base[2]
         dU = upper_csr(delta) if delta is not None and delta.nnz else None
         dpos = self._positions(dU) if dU is not None else np.zeros(0, dtype=np.int64)
-        if pos is None or dpos is None:  # a new entry: analyse the union of the old and new patterns
-            parts = [U] + ([dU] if dU is not None else []) + ([hint()] if hint is not None else [])
+        eU, epos = self._extra_positions(extra, U.shape[0])
+        if pos is None or dpos is None or epos is None:  # a new entry: analyse the union of the old and new patterns
+            parts = ([U] + ([dU] if dU is not None else []) + ([eU] if eU is not None else [])
+                     + ([hint()] if hint is not None else []))
             P = sum(sparse.csr_matrix((np.ones(M.nnz), M.indices, M.indptr), shape=U.shape)
                     for M in (sparse.csr_matrix(M) for M in parts))
             if self._keys is not None:
@@ -106,16 +151,19 @@ class AnalysedPattern:
             self._keys = self._key(P)
             pos = self._base[2] = self._positions(U)
             dpos = self._positions(dU) if dU is not None else dpos
+            eU, epos = self._extra_positions(extra, U.shape[0])
         data = np.zeros(self._keys.size)
         data[pos] = U.data
         if dU is not None:
             data[dpos] += dU.data
+        if eU is not None:
+            data[epos] += eU.data
         self.chol.factor(data)
         return self.chol
 
     def free(self) -> None:
         self.chol.free()
-        self._keys, self._base = None, None
+        self._keys, self._base, self._extra = None, None, None
 
 
 class ReusedFactorSolver:
@@ -133,6 +181,7 @@ class ReusedFactorSolver:
         self.refresh_next = False
         self.pattern_hint = None   # callable → pattern of couplings that may come (saddle indices)
         self.row_kinds = None      # "ux" / "uy" / "rot" per multiplier row (see _springs)
+        self.spring_scale = 0.0    # lower bound of the stabilising springs (N/mm; see _split_base)
         self._split = None         # [base A, A11 + springs, B, D, S, k] of the base last split
         self.stats = {"factorizations": 0, "factor_time_s": 0.0, "analyses": 0, "orderings_kept": 0,
                       "analysis_time_s": 0.0, "factor_nnz": 0, "krylov_iterations": 0,
@@ -151,14 +200,18 @@ class ReusedFactorSolver:
         B = A[nk:, :nk]
         D = np.asarray(A[nk:, nk:].todense())
         springs = self._springs(B[self.n_border - self.n_mult:]) if self.n_mult else np.zeros(0, int)
-        k = float(np.abs(A11.diagonal()).max())
+        # the springs' size: the base's largest diagonal, or ``spring_scale`` if larger (a base
+        # without the nonlinear bodies' tangent, which comes as the fixed-pattern part, may be ~0)
+        k = max(float(np.abs(A11.diagonal()).max()), self.spring_scale)
         S = sparse.csr_matrix((np.ones(len(springs)), (np.arange(len(springs)), springs)),
                               shape=(len(springs), nk))
         self._split = [A, (A11 + k * (S.T @ S)).tocsr(), B.tocsr(), D, S, k]
         return self._split
 
-    def factor(self, A: sparse.spmatrix, delta: sparse.spmatrix | None = None) -> None:
-        """Factorise A + delta = [[A11, Bᵀ], [B, D]] through its sparse block A11 only.
+    def factor(self, A: sparse.spmatrix, delta: sparse.spmatrix | None = None,
+               extra: UpperPart | None = None) -> None:
+        """Factorise A + delta + extra = [[A11, Bᵀ], [B, D]] through its sparse block A11 only
+        (``extra`` lies inside A11).
 
         The border (last ``n_border`` rows/columns) holds the few dense unknowns: rigid-ring
         rotations (a ring DOF couples to every node of its boundary, which wrecks a minimum-degree
@@ -188,7 +241,9 @@ class ReusedFactorSolver:
         hint_fn = self.pattern_hint
         hint = (lambda: sparse.csr_matrix(hint_fn())[:nk, :nk]) if hint_fn is not None else None
         self._free()
-        self.lu = self.pattern.factor(A11, d11, hint)
+        if extra is not None and extra.n > nk:
+            raise ValueError(f"the fixed-pattern part ({extra.n} rows) reaches into the border (sparse block {nk})")
+        self.lu = self.pattern.factor(A11, d11, hint, extra)
         if self.n_border:
             if dB is not None:
                 B, D = (B + dB).tocsr(), D + dD
@@ -259,17 +314,29 @@ class ReusedFactorSolver:
         x = w - self.Z @ Y
         return np.concatenate([x, Y[: self.n_border]])
 
-    def solve(self, A: sparse.spmatrix, b: np.ndarray, delta: sparse.spmatrix | None = None) -> np.ndarray:
-        """x with (A + delta) x = b to ``rtol``: the kept factorisation, refined by GMRES, or a
-        fresh one. A: the constant base (one object over many calls), delta: its small change."""
+    def solve(self, A: sparse.spmatrix, b: np.ndarray, delta: sparse.spmatrix | None = None,
+              extra: UpperPart | None = None) -> np.ndarray:
+        """x with (A + delta + extra) x = b to ``rtol``: the kept factorisation, refined by GMRES,
+        or a fresh one. A: the constant base (one object over many calls), delta: its small
+        change, extra: a fixed-pattern symmetric part (its values may change between calls)."""
         t0 = time.perf_counter()
         self.stats["solves"] += 1
         A = A.tocsr() if not sparse.isspmatrix_csr(A) else A
         if delta is not None and delta.nnz:
             delta = delta.tocsr()
-            Aop = spla.LinearOperator(A.shape, matvec=lambda v: A @ v + delta @ v, dtype=float)
         else:
-            delta, Aop = None, spla.aslinearoperator(A)
+            delta = None
+        if delta is None and extra is None:
+            Aop = spla.aslinearoperator(A)
+        else:
+            def mv(v):
+                y = A @ v
+                if delta is not None:
+                    y += delta @ v
+                if extra is not None:
+                    y += extra.matvec(v)
+                return y
+            Aop = spla.LinearOperator(A.shape, matvec=mv, dtype=float)
         nb = np.linalg.norm(b)
         if nb == 0:
             return np.zeros_like(b)
@@ -279,7 +346,7 @@ class ReusedFactorSolver:
         for attempt in range(2):
             fresh = self.lu is None
             if fresh:
-                self.factor(A, delta)
+                self.factor(A, delta, extra)
             x = self._apply(b)
             for k in range(3):  # at most: direct, two GMRES cycles; then a refresh
                 r = b - Aop.matvec(x)

@@ -10,8 +10,9 @@ import tempfile
 from pathlib import Path
 
 import gmsh
+import numpy as np
 
-from .model import Model, load_msh
+from .model import Model, from_arrays, load_msh
 
 
 def _start(name: str):
@@ -178,3 +179,42 @@ def sectors(dalpha: float, r_cs_out: float = 12.0, h: float = 0.25) -> Model:
         gmsh.model.addPhysicalGroup(1, [inner], name=f"{name}_in")
     gmsh.option.setNumber("Mesh.MeshSizeMax", h)
     return _finish(("fs", "cs"))
+
+
+def polar_ring(r_in: float, r_out: float, n_r: int, n_t: int, name: str = "fs") -> Model:
+    """A structured annulus: n_r layers of n_t cells, each cut into two triangles; the nodes on
+    circles, node k of a circle at polar angle 2πk/n_t from +Y towards +X (n_t even: point-
+    symmetric up to sin/cos round-off, n_t a multiple of 4: nodes on both axes). Groups: body
+    ``name``, curves ``{name}_in`` and ``{name}_out``; no gmsh (the node positions are exact)."""
+    r = np.linspace(r_in, r_out, n_r + 1)
+    t = 2 * np.pi * np.arange(n_t) / n_t
+    R, TH = np.meshgrid(r, t, indexing="ij")
+    p = np.stack([R.ravel() * np.sin(TH.ravel()), R.ravel() * np.cos(TH.ravel())])
+    i, k = np.meshgrid(np.arange(n_r), np.arange(n_t), indexing="ij")
+    i, k = i.ravel(), k.ravel()
+    a, b = i * n_t + k, i * n_t + (k + 1) % n_t
+    c, d = (i + 1) * n_t + (k + 1) % n_t, (i + 1) * n_t + k
+    tri = np.concatenate([np.stack([a, b, c]), np.stack([a, c, d])], axis=1)
+    kk = np.arange(n_t)
+    ring_in = np.stack([kk, (kk + 1) % n_t])
+    ring_out = n_r * n_t + ring_in
+    return from_arrays(p, tri, np.zeros(tri.shape[1]), (name,), {f"{name}_in": ring_in, f"{name}_out": ring_out})
+
+
+def strip(length: float, height: float, nx: int, ny: int, name: str = "beam") -> Model:
+    """A structured rectangle [0, length] × [0, height] of nx × ny cells, each cut into two
+    triangles (no gmsh). Groups: body ``name``, curves ``{name}_left`` (x = 0) and ``{name}_right``
+    (x = length)."""
+    x = np.linspace(0.0, length, nx + 1)
+    y = np.linspace(0.0, height, ny + 1)
+    X, Y = np.meshgrid(x, y, indexing="ij")
+    p = np.stack([X.ravel(), Y.ravel()])
+    i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    i, j = i.ravel(), j.ravel()
+    a, b = i * (ny + 1) + j, (i + 1) * (ny + 1) + j
+    c, d = b + 1, a + 1
+    tri = np.concatenate([np.stack([a, b, c]), np.stack([a, c, d])], axis=1)
+    jj = np.arange(ny)
+    left = np.stack([jj, jj + 1])
+    right = nx * (ny + 1) + left
+    return from_arrays(p, tri, np.zeros(tri.shape[1]), (name,), {f"{name}_left": left, f"{name}_right": right})

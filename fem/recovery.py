@@ -67,11 +67,13 @@ class L2Projection:
 
 
 def nodal_stress(model: Model, materials: dict[str, Material], u: np.ndarray,
-                 projection: L2Projection | None = None) -> np.ndarray:
+                 projection: L2Projection | None = None, stress_q: np.ndarray | None = None) -> np.ndarray:
     """(3, nnodes) σxx, σyy, τxy (MPa) at every P2 node, L2-projected (``projection``: one kept
-    for the model, so that its mass matrix is assembled once)."""
+    for the model, so that its mass matrix is assembled once). ``stress_q``: the stresses at the
+    quadrature points if already computed (e.g. the Cauchy stresses of the nonlinear model,
+    :meth:`fem.total_lagrangian.TotalLagrangian.stress`); default: the linear ones of u."""
     proj = projection if projection is not None else L2Projection(model)
-    return proj(stress_at_quadrature(model, materials, u))
+    return proj(stress_at_quadrature(model, materials, u) if stress_q is None else stress_q)
 
 
 def von_mises(s: np.ndarray) -> np.ndarray:

@@ -96,7 +96,7 @@ def run_design(case, method: str, out_root: str | Path, pictures: bool = True) -
         raise FileNotFoundError(f"{mesh}: no mesh (run the mesh stage: make mesh case={case.name})")
     fea = d / "fea"
     fea.mkdir(parents=True, exist_ok=True)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     _reset_peak_rss()
     g = GearFEA.build(case, mesh)
     try:
@@ -118,14 +118,15 @@ def run_design(case, method: str, out_root: str | Path, pictures: bool = True) -
     stats = g.convergence_stats()
     summary = {
         "units": "mm, N, MPa, N·mm, rad, µm where named",
-        "model": {"cs_model": case.fea.cs_model, "face_width_mm": case.fea.face_width,
+        "model": {"kinematics": case.fea.kinematics, "cs_model": case.fea.cs_model, "face_width_mm": case.fea.face_width,
                   "torque_Nmm": T, "mesh": str(mesh), "mesh_stats": g.model.stats(),
                   "symmetry": g.symmetry,
                   "slave_surfaces": ["fs_bore (cam)", "fs_flanks + fs_tips (CS)"],
                   "master_surfaces": ["cam contour (analytic)", "cs_flanks + cs_tips + cs_fillets + cs_bottoms"]},
         "steps": {"assembly": _step_summary(m_a, recs_a), "load": _step_summary(m_l, recs_l)},
         "convergence": {"assembly": stats_a, "total": stats},
-        "timings_s": {**g.timings, "total_s": total},
+        # process CPU time beside the wall time: on a shared machine the wall time says little
+        "timings_s": {**g.timings, "total_s": total, "cpu_s": time.process_time() - c0},
         "memory_peak_rss_MB": _peak_rss_mb(),
     }
     if pictures:

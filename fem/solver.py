@@ -35,7 +35,7 @@ from scipy import sparse
 
 from .constraints import DofMap
 from .contact import ContactPair
-from .linsolve import ReusedFactorSolver
+from .linsolve import ReusedFactorSolver, UpperPart
 
 
 log = logging.getLogger("fem.solver")
@@ -109,11 +109,16 @@ class Problem:
     label: str = ""  # shown in the per-increment progress lines
     _settled: bool = False  # the current state is a converged increment (see _carry_pressures)
     reuse_states: bool = True  # reuse the contact states of an unchanged u and pair state (see states)
+    # geometrically nonlinear bodies (fem.total_lagrangian.TotalLagrangian); None: linear, f_int = K u
+    elastic: object = None
     stats: dict = field(default_factory=lambda: {"newton_iterations": 0,
                                                    "solve_time_s": 0.0, "contact_time_s": 0.0})
 
     def __post_init__(self):
-        self.KT = (self.dofmap.T.T @ self.K @ self.dofmap.T).tocsr()
+        # the constant part of the tangent: the linear stiffness of the elements whose tangent is
+        # not reassembled (all of them in the linear model)
+        Kc = self.K if self.elastic is None else self.elastic.K_fixed
+        self.KT = (self.dofmap.T.T @ Kc @ self.dofmap.T).tocsr()
         if self.q_springs:
             d = np.zeros(self.dofmap.nq)
             for idx, k in self.q_springs.items():
@@ -134,11 +139,17 @@ class Problem:
         self._t0 = time.perf_counter()
         self.lin = ReusedFactorSolver(n_border=len(self.dofmap.extra) + nc, n_mult=nc)
         self.lin.pattern_hint = self._potential_pattern
+        if self.elastic is not None:
+            self.lin.spring_scale = dmax
         kinds = [n.rsplit(".", 1)[-1] for n in self.dofmap.row_names]
         self.lin.row_kinds = kinds if set(kinds) <= {"ux", "uy", "rot"} else None
         self._A0 = None           # the saddle matrix without contact (rebuilt when a q spring changes)
         self._factored_active = None  # active contact nodes of the tangent last factorised
         self._last_states = None      # (u, pair key, states) of the last contact evaluation
+        self._el_tangent = None       # UpperPart: the nonlinear bodies' tangent at the last assembled state
+        if self.elastic is not None:
+            self.elastic.bind(self.dofmap.T, self.dofmap.nq - len(self.dofmap.extra))
+            self.stats.update({"tangent_assemblies": 0, "tangent_time_s": 0.0, "internal_force_time_s": 0.0})
 
     def hold(self, idx: int) -> None:
         """Hold q column ``idx`` exactly at its present value (e.g. θ_cs during assembly): its row
@@ -227,7 +238,7 @@ class Problem:
             fc += f
             Kc = k if Kc is None else Kc + k
         T = self.dofmap.T
-        Ku = self.K @ u
+        Ku = self.internal_force(u)
         R = T.T @ (Ku - fc) - f_ext + self.cscale * (self.Cq.T @ mu)
         for idx, k in self.q_springs.items():
             R[idx] += k * q[idx]
@@ -240,6 +251,43 @@ class Problem:
         floor = 1e-12 / self.settings.rtol * np.linalg.norm(self.Kabs @ np.abs(u)) if with_tangent else 0.0
         ref = max(np.linalg.norm(Ku), np.linalg.norm(f_ext), np.linalg.norm(fc), floor, 1e-30)
         return R, rc, ref, st, Kc
+
+    def internal_force(self, u: np.ndarray) -> np.ndarray:
+        """Internal (elastic) force of the bodies at u (N, full DOF space): K u in the linear model,
+        the total Lagrangian one of :mod:`fem.total_lagrangian` in the nonlinear model."""
+        if self.elastic is None:
+            return self.K @ u
+        t0 = time.perf_counter()
+        f = self.elastic.force(u)
+        self.stats["internal_force_time_s"] += time.perf_counter() - t0
+        return f
+
+    # a Newton iteration whose residual fell by less than this factor gets a fresh elastic tangent
+    # (nonlinear model): the kept one would contract no faster (modified Newton)
+    TANGENT_CONTRACTION = 0.2
+
+    def _elastic_part(self) -> UpperPart | None:
+        """The nonlinear bodies' tangent for this Newton iteration: reassembled at the current u
+        when the linear solver is about to factorise anyway (no factor, or the active set moved),
+        else the one the kept factor holds, so that operator and factor agree (a modified Newton
+        step on the elastic part; the residual is always the exact one, so the solution does not
+        depend on the choice, only the iteration count: see docs/fem.md)."""
+        if self.elastic is None:
+            return None
+        if self._el_tangent is None or self.lin.lu is None or self.lin.refresh_next:
+            self.elastic_tangent(self.u())
+        return self._el_tangent
+
+    def elastic_tangent(self, u: np.ndarray) -> UpperPart | None:
+        """The nonlinear bodies' tangent at u (q space, upper triangle; None in the linear model,
+        whose tangent is the constant KT), assembled afresh."""
+        if self.elastic is None:
+            return None
+        t0 = time.perf_counter()
+        self._el_tangent = UpperPart(self.elastic.tangent_upper(u), self.elastic)
+        self.stats["tangent_assemblies"] += 1
+        self.stats["tangent_time_s"] += time.perf_counter() - t0
+        return self._el_tangent
 
     def saddle(self, Kc: sparse.spmatrix | None) -> tuple[sparse.csr_matrix, sparse.csr_matrix | None]:
         """The Newton matrix [[Tᵀ(K + Kc)T, Cqᵀ], [Cq, 0]] (scaled constraint rows) as its constant
@@ -328,11 +376,14 @@ class Problem:
             A, dA = self.saddle(Kc)
             act = act_now
             self._refresh_if_active_set_moved(act)
+            if self.elastic is not None and len(mine) >= 2 and mine[-1] > self.TANGENT_CONTRACTION * mine[-2]:
+                self.lin.refresh_next = True    # slow contraction: a fresh elastic tangent (and factor)
+            Ael = self._elastic_part()
             nfac = self.lin.stats["factorizations"]
             t0 = time.perf_counter()
             rhs = -np.concatenate([R - self.cscale * (self.Cq.T @ self.mu), rc])
             try:
-                sol = self.lin.solve(A, rhs, dA)  # the multiplier unknown is μ_new (not an increment)
+                sol = self.lin.solve(A, rhs, dA, Ael)  # the multiplier unknown is μ_new (not an increment)
             except RuntimeError as exc:
                 rec["reason"] = f"singular tangent ({exc})"
                 return False
@@ -383,9 +434,12 @@ class Problem:
         cycling of the semi-smooth Newton between "all in" and "all out" active sets on flexible
         bodies, where the pressures are tiny and the gap's curvature over one step exceeds p/ε.
 
-        Only the contact forces are evaluated along the line: the rest of R is affine in q, so
-        s(α) = R0·dq + α·dqᵀK_T dq + (f_c(q) − f_c(q + α·dq))·T dq with one product K_T dq per
-        search (K_T = TᵀKT plus the q springs; R0 the residual at q with the new μ).
+        Only the contact forces are evaluated along the line: the rest of R is affine in q (linear
+        model) or modelled by its tangent (nonlinear model: the elastic forces' remainder over the
+        step is O(α²·|Δ∇u|²), and the next Newton iteration evaluates the exact residual at the
+        accepted point, so the model only chooses α), so s(α) = R0·dq + α·dqᵀK_T dq +
+        (f_c(q) − f_c(q + α·dq))·T dq with one product K_T dq per search (K_T = TᵀKT plus the q
+        springs and the nonlinear bodies' tangent; R0 the residual at q with the new μ).
         """
         if R0 is None:
             R0 = self.residual(self.q, mu, f_ext)[0]
@@ -421,9 +475,12 @@ class Problem:
     def _slope(self, dq: np.ndarray, R0: np.ndarray):
         """The line search's functions along q + α·dq: ``slope(α)`` → (R(q + α·dq)·dq, the
         contact force there) and ``R_at(α, f)`` → the residual vector, from R0 = R(q) (with the
-        iteration's μ) and one product K_T dq: the rest of R is affine in q."""
+        iteration's μ) and one product K_T dq: the rest of R is affine in q (or modelled by its
+        tangent, see _line_search)."""
         w = self.dofmap.T @ dq
         KTdq = self.KT @ dq
+        if self._el_tangent is not None:
+            KTdq = KTdq + self._el_tangent.matvec(dq)
         held = list(self.held)   # their rows have no residual (and dq is 0 there)
         fc0 = self._contact_force(self.u())
         s0, c1 = float(R0 @ dq), float(KTdq @ dq)
@@ -551,5 +608,5 @@ class Problem:
             fc = self._contact_force(u)
             if f_nodal is not None:
                 fc = fc + f_nodal
-            r[t] = -(self.K @ u - fc)[t]   # the rows' share at these DOFs included
+            r[t] = -(self.internal_force(u) - fc)[t]   # the rows' share at these DOFs included
         return r

@@ -332,7 +332,7 @@ def _cs_radius(master_X: np.ndarray, xy: np.ndarray, n_in: np.ndarray) -> float:
 
 def fea_summary(case, model, materials: dict, u: np.ndarray, facet_xy: np.ndarray, facet_len: np.ndarray,
                 p: np.ndarray, facet_force: np.ndarray, tooth: np.ndarray, master_X: np.ndarray,
-                loaded_teeth) -> dict:
+                loaded_teeth, stress_q: np.ndarray | None = None) -> dict:
     """``body_stresses`` and ``contact_pairs`` for fea/summary.json (see the module docstring).
 
     Parameters
@@ -344,6 +344,8 @@ def fea_summary(case, model, materials: dict, u: np.ndarray, facet_xy: np.ndarra
     facet_force : (nf,) normal force on each facet (N); tooth : (nf,) FS tooth of each facet
     master_X : (2, 3, nm) CS (master) facet nodes (v0, v1, mid), reference frame (mm)
     loaded_teeth : the teeth whose root σ1 is reported
+    stress_q : (3, ne, nq) stresses at the quadrature points if computed already (the nonlinear
+        model's Cauchy stresses); default: the linear stresses of u
     """
     from conjugate.dca import DCAFlank
 
@@ -368,7 +370,7 @@ def fea_summary(case, model, materials: dict, u: np.ndarray, facet_xy: np.ndarra
                        cp["pairs"][str(int(t))]["half_width_um"]) * 1e-3 for t in tooth[on]])
     cen, size = element_geometry(model)
     keep = outside_contact_patches(cen, facet_xy[:, on], hw, size)
-    sq = stress_at_quadrature(model, materials, u)
+    sq = stress_at_quadrature(model, materials, u) if stress_q is None else stress_q
     fl = DCAFlank.from_case(case)
     regions = fs_regions(model, case.r_m + fl.y_root, fillet_band=2 * case.dca.root_fillet)
     bs = body_stresses(model, sq, regions, keep, zf, loaded_teeth, f.yield_fs)

@@ -155,6 +155,14 @@ def fea_metrics(d: dict) -> dict[str, Any]:
             out[f"{step}_fs_rim_vm_max_mpa"] = m["fs_rim_von_mises_max"]
             out[f"{step}_root_body_s1_max_mpa"] = m["root_fillet_body_max_principal_max"]
             out[f"{step}_safety_factor_yield"] = m["safety_factor_yield"]
+        c = _get(m, "detail", "contact") or {}
+        if "cam_contact_extent_deg" in c:   # where the bore sits on the cam (fem.gear_model._bore_on_cam)
+            out[f"{step}_cam_extent_deg"] = c["cam_contact_extent_deg"]
+            out[f"{step}_bore_gap_minor_um"] = c["bore_cam_gap_minor_axis_um"]
+            out[f"{step}_cam_force_n"] = c["cam_total_force_N"]
+        if step == "assembly":   # tooth pairs the cam alone presses together (0 for a design with backlash)
+            out["assembly_loaded_pairs"] = _get(m, "loaded_pairs")
+            out["assembly_tooth_force_n"] = c.get("total_normal_force_N")
         if step == "load":
             out.update(main_teeth_metrics(m.get("detail", {})))
         if step == "load":
@@ -180,7 +188,11 @@ FEA_KEYS = ("assembly_fs_vm_max_mpa", "assembly_cs_vm_max_mpa", "load_fs_vm_max_
             "assembly_fs_body_vm_max_mpa", "assembly_fs_rim_vm_max_mpa", "assembly_root_body_s1_max_mpa",
             "assembly_safety_factor_yield", "load_fs_body_vm_max_mpa", "load_fs_rim_vm_max_mpa",
             "load_root_body_s1_max_mpa", "load_safety_factor_yield", "main_teeth_n", "main_root_s1_mean_mpa",
-            "main_peak_pressure_cv")
+            "main_peak_pressure_cv",
+            # the bore on the cam, the tooth forces of the assembly alone
+            "assembly_cam_extent_deg", "assembly_bore_gap_minor_um", "assembly_cam_force_n",
+            "load_cam_extent_deg", "load_bore_gap_minor_um", "load_cam_force_n",
+            "assembly_loaded_pairs", "assembly_tooth_force_n")
 
 READERS = (
     ("conjugate.json", conjugate_metrics),

@@ -18,6 +18,10 @@ counts of converged solvers):
 - FEA stresses, pressures, rotations, stiffness: 0.5 % relative — converged
   Newton/contact solutions (residual 1e-8, penetration 0.05 µm) of the same mesh;
 - residuals (torque balance, penetration): within their bound (1e-3, 0.05 µm) absolute;
+- where the bore sits on the cam: the minor-axis gap within 0.01 µm (a fifth of the contact
+  tolerance), the contact extent within 0.5° (its edge is a gap of nanometres: the contact
+  tolerance moves it by about a degree on the plain ring, tests/test_fem_nonlinear.py), the cam
+  force 0.5 % relative;
 - anything else numeric: 1e-3 relative.
 """
 from __future__ import annotations
@@ -41,9 +45,11 @@ STAGES = NAMES   # every stage (pipeline/stages.py)
 
 # residual-like quantities are checked against their bound, not their value
 RESIDUALS = {"torque_balance_rel": 1e-3, "max_penetration_um": 0.05}
-EXACT = {"n_zones", "loaded_pairs", "most_loaded_tooth", "backlash_n_interference", "backlash_n_contact"}
+EXACT = {"n_zones", "loaded_pairs", "most_loaded_tooth", "backlash_n_interference", "backlash_n_contact",
+         "assembly_loaded_pairs"}
 GEOMETRY_PREFIX = ("zone", "cs_rho", "fit_dev", "ellipse")
-FEA_HINTS = ("mpa", "theta", "stiffness", "clearance", "torque", "share", "safety_factor")
+FEA_HINTS = ("mpa", "theta", "stiffness", "clearance", "torque", "share", "safety_factor", "force_n")
+BORE = {"_bore_gap_minor_um": 0.01, "_cam_extent_deg": 0.5}   # absolute (µm, deg)
 
 
 def tolerance(key: str) -> tuple[str, float]:
@@ -54,6 +60,9 @@ def tolerance(key: str) -> tuple[str, float]:
         return "rel", 2e-3
     if key in RESIDUALS:
         return "abs", RESIDUALS[key]
+    for suffix, tol in BORE.items():
+        if key.endswith(suffix):
+            return "abs", tol
     if key.startswith(GEOMETRY_PREFIX):
         return "rel", 1e-6
     if key.startswith("backlash_"):
