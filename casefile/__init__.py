@@ -6,7 +6,7 @@
 160
 
 Every key is checked (unknown, missing, wrong type, range, the geometric rules
-of ``spec/dca_profile.md``, the cam, the fillets, the mesh budget, the torque bound)
+of ``docs/tooth.md``, the cam, the fillets, the CS ring, the mesh and memory budgets, the torque bound)
 before any computation; the first violation raises :class:`CaseError` naming the
 key, its value and the rule it breaks. The geometric rules use the tooth and cam
 geometry of ``conjugate`` (``dca``, ``manufacture``, ``neutral``), which imports

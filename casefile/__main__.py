@@ -1,7 +1,10 @@
-"""``python -m casefile show CASE`` | ``methods CASE`` | ``keys``.
+"""``python -m casefile show CASE`` | ``methods CASE`` | ``name CASE`` | ``keys``.
 
-- ``show CASE``: the resolved case as TOML, every default written out (``make show case=NAME``);
+- ``show CASE``: the resolved case as TOML, every default written out, the [dca] lengths in mm and
+  (comments) in module units (``make show case=NAME``);
 - ``methods CASE``: the case's ``conjugate.methods``, space-separated (the Makefile's FEA target);
+- ``name CASE``: the case's ``name`` (its results go to ``results/<name>/``; the Makefile's, for a
+  case file kept anywhere); only the file and its name are checked;
 - ``keys``: the case-key reference of ``docs/case_keys.md``.
 
 A bad case prints its message and exits with status 2.
@@ -14,7 +17,7 @@ import argparse
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m casefile", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
-    for name in ("show", "methods"):
+    for name in ("show", "methods", "name"):
         sub.add_parser(name).add_argument("case", help="case file (TOML)")
     sub.add_parser("keys")
     args = ap.parse_args(argv)
@@ -23,12 +26,21 @@ def main(argv: list[str] | None = None) -> int:
 
         print(reference(), end="")
         return 0
-    from .cli import case_or_exit
-    from .write import to_toml
+    from .cli import case_or_exit, exit_on_case_error
 
+    if args.cmd == "name":
+        from .load import case_name
+
+        with exit_on_case_error():
+            print(case_name(args.case))
+        return 0
     case = case_or_exit(args.case)
-    print(to_toml(case) if args.cmd == "show" else " ".join(case.conjugate.methods), end="" if args.cmd == "show"
-          else "\n")
+    if args.cmd == "show":
+        from .write import show_text
+
+        print(show_text(case), end="")
+    else:
+        print(" ".join(case.conjugate.methods))
     return 0
 
 

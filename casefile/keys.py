@@ -7,22 +7,27 @@ from __future__ import annotations
 
 import dataclasses
 
-from .schema import ADVANCED, ADVANCED_SECTION, OPTIONAL_SECTIONS, REQUIRED_SECTIONS, SECTIONS, is_advanced
+from .schema import (ADVANCED, ADVANCED_SECTION, DCA_LENGTH_KEYS, DCA_UNITS_RULE, FILE_ONLY_KEYS, OPTIONAL_SECTIONS,
+                     REQUIRED_SECTIONS, SECTIONS, is_advanced)
 
 _INTRO = """\
 # Case keys
 
 Generated from `casefile/schema.py` by `python -m casefile keys > docs/case_keys.md`; a test checks
 that this file is current. Units: mm and degrees (N·m for torque, MPa for moduli and stresses, µm
-where a key ends in `_um`). A default written `0.3*m` is that multiple of the module `gear.m`.
-`make show case=NAME` prints a case with every default resolved.
+where a key ends in `_um`). A default written `0.3*m` is that multiple of the module `gear.m`; a
+default written as a formula follows the gear (`r_bottom`: the CS tooth-space bottom circle, `r_p`:
+the FS pitch radius, `t`: the rim). `[dca] units = "module"` gives the tooth's lengths as multiples
+of `gear.m` (`docs/tooth.md`). `make show case=NAME` prints a case with every default resolved.
 
 Top level: `name` (required: letters, digits, `-`, `_`; the results go to `results/<name>/`) and
 `description` (free text).
 
 The loader checks every rule below, and the geometric ones (the tooth, the cam, the fillets, the
-mesh budget, the torque bound) before any stage runs; a violation stops with one message that names
-the key, its value and the rule.
+CS ring, the mesh budget, the memory of the conjugate and backlash stages, the torque bound) before
+any stage runs; a violation stops with one message that names the key, its value as the file wrote
+it, the rule and what to change (`; use KEY >= VALUE` where a bound can be computed). A file that
+is no case (missing, a directory, binary, empty, not UTF-8 or not TOML) is refused naming the file.
 """
 
 _ADV = f"""\
@@ -44,6 +49,8 @@ by section: `"fea.newton_rtol"`.
 def _default(f: dataclasses.Field) -> str:
     if "default" not in f.metadata:
         return "required"
+    if "default_doc" in f.metadata:
+        return f.metadata["default_doc"]
     d = f.metadata["default"]
     if isinstance(d, tuple):
         return "[" + ", ".join(str(x) for x in d) + "]" if d else "[]"
@@ -64,6 +71,8 @@ def _table(sec: str, names) -> list[str]:
     for n in names:
         f = fields[n]
         out.append(f"| `{n}` | {_default(f)} | {_rule(f).replace('|', chr(92) + '|')} |")
+    if sec == "dca":   # a key of the file, consumed by the loader (the resolved case holds mm)
+        out.insert(2, f'| `units` | "mm" | {DCA_UNITS_RULE[len("must be "):]}: {", ".join(DCA_LENGTH_KEYS)} |')
     return out
 
 
@@ -83,9 +92,10 @@ def reference() -> str:
 
 
 def counts() -> dict[str, int]:
-    """Keys of a design case (top level and sections, without [optimise]) a designer sets, advanced
+    """Keys of a design case (top level and sections, without [optimise], with [dca] units) a designer sets, advanced
     keys, and the keys of the optional [optimise] section."""
     user = 2 + sum(1 for s, c in SECTIONS.items() if s not in OPTIONAL_SECTIONS
-                   for f in dataclasses.fields(c) if not is_advanced(s, f.name))
+                   for f in dataclasses.fields(c) if not is_advanced(s, f.name)) \
+        + sum(len(v) for v in FILE_ONLY_KEYS.values())
     return {"designer": user, "advanced": sum(len(v) for v in ADVANCED.values()),
             "optimise": sum(len(dataclasses.fields(SECTIONS[s])) for s in OPTIONAL_SECTIONS)}

@@ -26,11 +26,28 @@ class CaseError(ValueError):
         super().__init__(f"{where}case key '{key}' = {value!r}: {rule}")
 
 
+class CaseFileError(CaseError):
+    """The case file itself cannot be read as a case (missing, a directory, binary, empty, not TOML).
+
+    ``key`` is ``"case file"``, ``value`` the path; the message names the file, what is wrong
+    with it and what to do."""
+
+    def __init__(self, path: Any, problem: str, remedy: str):
+        self.key, self.value, self.source = "case file", str(path), str(path)
+        self.rule = f"{problem}; {remedy}"
+        ValueError.__init__(self, f"case file '{path}': {self.rule}")
+
+
 REQUIRED = object()
+#: a default the loader computes from the rest of the case (``metadata["default_doc"]`` says how)
+AUTO = "auto"
 
 
-def _f(kind: type, rule: str, check=lambda v: True, default: Any = REQUIRED, doc: str = ""):
+def _f(kind: type, rule: str, check=lambda v: True, default: Any = REQUIRED, doc: str = "",
+       default_doc: str = ""):
     md = {"kind": kind, "rule": rule, "check": check, "doc": doc}
+    if default_doc:
+        md["default_doc"] = default_doc
     if default is REQUIRED:
         return field(metadata=md)
     md["default"] = default
@@ -59,7 +76,9 @@ class Gear:
 
 @dataclass(frozen=True)
 class DCA:
-    """Double-circular-arc flexspline tooth in the tooth frame S1 (mm, deg)."""
+    """Double-circular-arc flexspline tooth in the tooth frame S1 (mm, deg; ``docs/tooth.md``).
+
+    The file may give the lengths in module units (``units = "module"``); the resolved case holds mm."""
 
     ha: float = _f(float, "must be > 0 (addendum, mm)", _pos)
     hf: float = _f(float, "must be > 0 (dedendum, mm)", _pos)
@@ -73,9 +92,18 @@ class DCA:
     root_fillet: float | str = _f(float, "must be > 0 (FS root fillet radius, mm; with a tip round also in the "
                                   "conjugate stage)",
                                   _pos, default="0.3*m")
-    tip_round: float = _f(float, "must be >= 0 (FS tip round radius, mm; 0: the sharp tip corner of the spec's "
-                          "profile; > 0: the rounded tooth in every stage)", _nonneg, default=0.0)
+    tip_round: float = _f(float, "must be >= 0 (FS tip round radius, mm; 0: the sharp tip corner of the DCA "
+                          "tooth; > 0: the rounded tooth in every stage)", _nonneg, default=0.0)
 
+
+# [dca] units = "mm" | "module": the file's unit of the [dca] lengths (every key below; delta is in
+# degrees). The loader multiplies them by gear.m once, so the resolved case (and every stage) holds mm.
+DCA_UNITS = ("mm", "module")
+#: keys a file may hold in a section that are no field of the resolved case (the loader consumes them)
+FILE_ONLY_KEYS = {"dca": ("units",)}
+DCA_LENGTH_KEYS = ("ha", "hf", "sp", "hla", "hlf", "rho_a", "rho_f", "root_fillet", "tip_round")
+DCA_UNITS_RULE = ("must be 'mm' (every [dca] length in millimetres) or 'module' (every [dca] length a multiple "
+                  "of the module gear.m; delta stays in degrees)")
 
 CAM_SHAPES = ("ellipse", "cosine", "four_arc", "fourier")
 
@@ -151,7 +179,7 @@ class Backlash:
 
 @dataclass(frozen=True)
 class FEA:
-    """Contact FEA of the assembled gear pair (``spec/fea_model.md``); MPa, mm, N·m, µm."""
+    """Contact FEA of the assembled gear pair (``docs/fe_model.md``); MPa, mm, N·m, µm."""
 
     E_fs: float = _f(float, "must be > 0 (flexspline Young's modulus, MPa)", _pos, default=206000.0)
     nu_fs: float = _f(float, "must lie in [0, 0.5) (flexspline Poisson ratio)",
@@ -241,8 +269,8 @@ class Mesh:
                                   _nonneg, default=0.03)
     flank_core_gap_um: float = _f(float, "must be > 0 (an FS flank this close to the CS at assembly, µm, gets a "
                                   "resolved contact core about its closest point)", _pos, default=3.0)
-    cs_outer_radius: float = _f(float, "must be > 0 (outer radius of the circular spline, mm)", _pos,
-                                default=32.0)
+    cs_outer_radius: float | str = _f(float, "must be > 0 (outer radius of the circular spline, mm)", _pos,
+                                      default=AUTO, default_doc="r_bottom + max(r_p/4, 5·t)")
     interference_tol_um: float = _f(float, "must be > 0 (largest FS–CS overlap at assembly accepted, µm)",
                                     _pos, default=1.0)
     min_angle_deg: float = _f(float, "must lie in (0, 60) degrees (quality: smallest triangle angle "

@@ -11,7 +11,7 @@ import dataclasses
 from typing import Any
 
 from .load import _CAM_SHAPE_KEYS
-from .schema import ADVANCED_SECTION, SECTIONS, Case, CaseError, is_advanced
+from .schema import ADVANCED_SECTION, DCA_LENGTH_KEYS, SECTIONS, Case, CaseError, is_advanced
 
 
 def _plain(v: Any) -> Any:
@@ -47,6 +47,26 @@ def to_toml(case: Case) -> str:
     return tomli_w.dumps(case_to_raw(case))
 
 
+def show_text(case: Case) -> str:
+    """``make show``: the resolved case as TOML (every default written out, the [dca] lengths in mm),
+    each [dca] length followed by a comment with its value in module units, so that either form of
+    the tooth can be copied (``[dca] units = "module"`` with the commented numbers is the same tooth)."""
+    m = case.gear.m
+    units = getattr(case, "_units", "mm")
+    out = [f"# {case.name}, resolved: every default written out. [dca] lengths in mm; the comment after each",
+           f"# gives it in module units (gear.m = {m:g} mm): [dca] units = \"module\" with those numbers is the",
+           "# same tooth" + (" (this case's file gives them in module units)." if units == "module" else ".")]
+    section = None
+    for line in to_toml(case).splitlines():
+        if line.startswith("["):
+            section = line.strip()
+        key, eq, value = line.partition(" = ")
+        if section == "[dca]" and eq and key in DCA_LENGTH_KEYS:
+            line = f"{line:<28s}# = {float(value) / m:.10g}·m"
+        out.append(line)
+    return "\n".join(out) + "\n"
+
+
 def set_key(raw: dict, dotted: str, value: Any) -> None:
     """Set ``section.key`` in a raw case dict, in ``[advanced.section]`` for an advanced key, and drop
     any other place the dict had it (so a file's ``[fea] newton_rtol`` and an override never clash)."""
@@ -80,7 +100,8 @@ def with_overrides(case: Case, overrides: dict[str, Any]) -> Case:
     Keys are named by section whatever their place in the file (``"fea.newton_rtol"`` for an
     ``[advanced]`` knob). For a case read from a file the overrides are applied to that file's
     keys, so a default the file left out is resolved again (``cs_profile.c_tip = 0.05·m`` follows
-    a new ``gear.m``), exactly as a study variant; for a case built in code they apply to its
+    a new ``gear.m``, ``mesh.cs_outer_radius`` the new gear), exactly as a study variant, and a
+    [dca] length is in the file's unit (module units with ``[dca] units = "module"``); for a case built in code they apply to its
     resolved values. Every rule of the loader is checked again (:class:`CaseError` on a bad value).
     """
     from .load import load_case_dict

@@ -46,6 +46,7 @@ from pathlib import Path
 import numpy as np
 
 from casefile import CaseError, case_to_dict, load_case_dict
+from casefile.load import read_case_file
 from casefile.output import code_version, library_versions, source_hash, write_json, write_text
 from casefile.schema import SEARCH_PARAMETERS, Optimise
 from conjugate.design_eval import EvalSettings, evaluate
@@ -360,6 +361,7 @@ def design_raw(problem: Problem, x, name: str, ev: dict, description: str) -> di
     raw["name"] = name
     raw["description"] = description
     p = problem.params(x)
+    raw["dca"].pop("units", None)          # the design's lengths are mm, whatever the base file's unit
     raw["dca"].update({k: round(v, 6) for k, v in p.items()})
     raw["dca"]["root_fillet"] = math.floor(ev["mfg"]["root_fillet_mm"] * 1e6) / 1e6   # down: keeps the land
     raw["dca"]["tip_round"] = problem.opt.tip_round
@@ -428,10 +430,7 @@ def optimise(case_path: str | Path, results_root: Path = ROOT / "results", cases
              serial: bool = False, progress: bool = True, client=None) -> dict:
     """The whole command: validate, search, verify, write the case file and the report."""
     case_path = Path(case_path)
-    try:
-        raw = tomllib.loads(case_path.read_text())
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise CaseError("case", str(case_path), f"cannot be read as TOML ({exc})") from exc
+    raw = read_case_file(case_path)           # CaseFileError for a file that is no case, naming it
     problem = make_problem(raw, str(case_path))
     own = None
     if client is None and not serial:

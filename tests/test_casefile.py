@@ -204,7 +204,7 @@ def test_advanced_keys_are_schema_fields_and_not_designer_keys():
 
     for sec, names in ADVANCED.items():
         assert set(names) <= {f.name for f in dataclasses.fields(SECTIONS[sec])}, sec
-    assert counts()["designer"] == 38 and counts()["advanced"] == 37
+    assert counts()["designer"] == 39 and counts()["advanced"] == 37
 
 
 @pytest.mark.parametrize("path", sorted((ROOT / "cases").glob("*.toml")), ids=lambda p: p.stem)

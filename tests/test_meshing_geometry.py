@@ -167,7 +167,10 @@ def test_root_fillet_that_does_not_fit_is_caught(case):
     fs_tooth(_with("dca", root_fillet=rmax * 0.999))
     with pytest.raises(CaseError, match="root fillet does not fit") as e:
         fs_tooth(_with("dca", root_fillet=rmax * 1.001))
-    assert e.value.key == "dca.root_fillet" and f"{rmax:.4f}" in str(e.value)
+    assert e.value.key == "dca.root_fillet"
+    # the largest that fits is suggested rounded down, so that the value suggested is accepted
+    suggested = float(str(e.value).split("use dca.root_fillet <= ")[1].split()[0])
+    assert 0.999 * rmax < suggested < rmax
     with pytest.raises(CaseError, match="dca.root_fillet"):
         fs_tooth(_with("dca", root_fillet=0.3 * case.gear.m))      # the schema default is too big here
     with pytest.raises(CaseError, match="smaller than the concave arc radius"):
