@@ -1,5 +1,5 @@
 # Strain wave gear tooth-profile design and validation pipeline.
-#   make case=dca160        the main job (default case dca160)
+#   make case=dca160        the main job (default case dca160); case=PATH.toml: a case file kept anywhere
 #   make test               the test suite
 #   make show case=NAME     the resolved case, every default written out
 #   make bench              timings of the fast stages (make bench-all: with the FEA)
@@ -14,8 +14,17 @@ export PYTHONPATH := $(CURDIR)
 export PYTHONHASHSEED := 0
 export OMP_NUM_THREADS ?= 1
 
+# case=NAME reads cases/NAME.toml; case=PATH.toml reads that file wherever it is (a path without spaces,
+# absolute or from this directory); the results go to results/<the file's name key>/
+ifneq ($(filter %.toml,$(case)),)
+CASEFILE := $(case)
+CASENAME := $(shell PYTHONPATH=$(CURDIR) $(PYTHON) -m casefile name $(CASEFILE))
+$(if $(CASENAME),,$(error case=$(case): no case name to put its results under (the message above says why)))
+RES := results/$(CASENAME)
+else
 RES := results/$(case)
 CASEFILE := cases/$(case).toml
+endif
 
 .PHONY: all run test bench bench-all clean venv show study-run regress-update optimise
 .DEFAULT_GOAL := all

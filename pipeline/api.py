@@ -10,18 +10,21 @@ Each stage runs exactly as ``make`` runs it (the same ``main`` of the same modul
 :mod:`pipeline.stages`) and writes the same files under ``out/<case name>/<method>/``; the summary
 of a stage is the JSON it writes (``conjugate.json``, ``cs_profile.json``, ``backlash.json``,
 ``mesh/quality.json``, ``fea/summary.json``), read back. Naming a stage runs every stage before it.
-A bad case raises :class:`casefile.CaseError` before anything runs; a stage that fails raises
-:class:`pipeline.stages.StageFailed` with the end of its output.
+A bad case (a case object too: it is checked again, as the stages will read it) raises
+:class:`casefile.CaseError`, and an unknown stage name ``ValueError``, before anything is written; a
+stage that fails raises :class:`pipeline.stages.StageFailed` with the end of its output, and a run
+that fails before any stage wrote a result leaves no directory behind.
 """
 from __future__ import annotations
 
 import json
+import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from casefile import Case, load_case
+from casefile import Case, load_case, load_case_dict
 from casefile.output import write_text
-from casefile.write import to_toml
+from casefile.write import case_to_raw, to_toml
 
 from . import stages as stage_mod
 
@@ -57,18 +60,34 @@ def run(case_or_path: Case | str | Path, stages=None, out: str | Path = "results
     quiet : capture the stages' progress output (it is attached to a failure).
     """
     out = Path(out)
+    selected = stage_mod.select(stages)           # ValueError for an unknown stage, before anything
     if isinstance(case_or_path, Case):
-        case = case_or_path
+        # the file the stages read is this case: check it as they will (CaseError before any write)
+        case = load_case_dict(case_to_raw(case_or_path), source=f"api.run case '{case_or_path.name}'")
         path = out / case.name / "case.toml"
-        path.parent.mkdir(parents=True, exist_ok=True)
-        write_text(path, to_toml(case))
     else:
         path = Path(case_or_path)
         case = load_case(path)                    # CaseError here, before any stage
-    selected = stage_mod.select(stages)
+    root = out / case.name
+    fresh = not root.exists()
+    if isinstance(case_or_path, Case):
+        text = to_toml(case)
+        if not (path.is_file() and path.read_text() == text):
+            write_text(path, text)
     seconds, summaries = {}, {}
-    for st in selected:
-        seconds[st.name] = stage_mod.run_stage(st, path, out, quiet)
-        summaries[st.name] = {m: json.loads((out / case.name / m / summary_file(st)).read_text())
-                              for m in case.conjugate.methods}
-    return RunResult(case=case, root=out / case.name, seconds=seconds, summaries=summaries)
+    try:
+        for st in selected:
+            seconds[st.name] = stage_mod.run_stage(st, path, out, quiet)
+            summaries[st.name] = {m: json.loads((root / m / summary_file(st)).read_text())
+                                  for m in case.conjugate.methods}
+    except Exception:
+        if fresh:
+            _remove_if_only_case_file(root)
+        raise
+    return RunResult(case=case, root=root, seconds=seconds, summaries=summaries)
+
+
+def _remove_if_only_case_file(root: Path) -> None:
+    """Remove ``root`` (made by this run) if it holds nothing but its ``case.toml`` and empty folders."""
+    if root.is_dir() and all(p.is_dir() or p == root / "case.toml" for p in root.rglob("*")):
+        shutil.rmtree(root)

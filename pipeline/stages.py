@@ -60,6 +60,66 @@ class StageFailed(RuntimeError):
         super().__init__(f"stage '{stage}' failed with status {code}:\n{tail}")
 
 
+class StageNotReady(StageFailed):
+    """A stage's input from an earlier stage is missing (that stage failed or never ran) or was written
+    for another case; ``run`` lists the stages to run first, in order, ``path`` the input."""
+
+    def __init__(self, stage: str, path: Path, run: list[str], why: str):
+        self.stage, self.code, self.path, self.run = stage, 2, Path(path), run
+        order = ", then ".join(f"'{n}'" for n in run)
+        self.output = (f"stage '{stage}' cannot run: {why}; run {order} first (make {run[-1]} case=NAME runs "
+                       f"{'them' if len(run) > 1 else 'it'}; from Python, pipeline.api.run(case, stages=['{stage}']) "
+                       f"runs every stage before '{stage}')")
+        RuntimeError.__init__(self, self.output)
+
+
+def _written_hash(path: Path) -> str | None:
+    """The case hash a stage's JSON records (top level or in its ``provenance``), if any."""
+    import json
+
+    try:
+        d = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    return d.get("case_hash") or (d.get("provenance") or {}).get("case_hash")
+
+
+def _first_bad_input(st: Stage, case, out_root: Path) -> tuple[Path, Stage, str] | None:
+    """The first input of ``st`` that is missing or stale: (path, the stage that writes it, why)."""
+    from casefile import case_hash
+    from casefile.cli import missing_input
+
+    h = case_hash(case)
+    by_name = {s.name: s for s in STAGES}
+    for need in st.needs:
+        ns = by_name[need]
+        for m in case.conjugate.methods:
+            d = Path(out_root) / case.name / m
+            for f in ns.outputs:
+                if not (d / f).is_file():
+                    return d / f, ns, missing_input(d / f, need)
+            j = d / next(o for o in ns.outputs if o.endswith(".json"))
+            w = _written_hash(j)
+            if w is not None and w != h:
+                return j, ns, (f"{j} was written for another case (case hash {w}; this case's is {h}): the "
+                               f"'{need}' stage failed, or was not run again, after the case changed")
+    return None
+
+
+def check_inputs(st: Stage, case, out_root: str | Path) -> None:
+    """Raise :class:`StageNotReady` if an input of ``st`` is missing or stale, naming every stage to run
+    first (the earliest stage whose inputs are fine, then the ones after it)."""
+    bad = _first_bad_input(st, case, Path(out_root))
+    if bad is None:
+        return
+    path, writer, why = bad
+    run = [writer.name]
+    while (up := _first_bad_input(writer, case, Path(out_root))) is not None:
+        writer = up[1]
+        run.insert(0, writer.name)
+    raise StageNotReady(st.name, path, run, why)
+
+
 def select(names: list[str] | tuple[str, ...] | None) -> tuple[Stage, ...]:
     """The stages named (in pipeline order); every stage up to the last one named is included."""
     if not names:
@@ -79,7 +139,18 @@ def run_stage(st: Stage, case_path: str | Path, out_root: str | Path, quiet: boo
     process (same interpreter and environment), so that the memory it took goes back to the
     machine when it ends: a study worker that has run a fine-level FEA in-process keeps its heap
     (9 GB measured on an idle worker), which no memory lock sees. Costs the child's start and
-    imports (≈ 2 s)."""
+    imports (≈ 2 s).
+
+    Before it starts, the inputs it reads from earlier stages are checked (:func:`check_inputs`): a
+    missing or stale one raises :class:`StageNotReady` naming the stages to run first."""
+    from casefile import CaseError, load_case
+
+    try:
+        case = load_case(case_path)
+    except CaseError:
+        case = None                  # the stage itself refuses the case, with the loader's message
+    if case is not None:
+        check_inputs(st, case, out_root)
     if isolated:
         return _run_child(st, case_path, out_root, quiet)
     main = importlib.import_module(st.module + ".__main__" if st.module in ("conjugate", "meshing", "fem")

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 from casefile.cli import case_or_exit, stage_parser
@@ -13,11 +14,12 @@ def _f(v) -> str:
     return f"{v:.4g}" if isinstance(v, float) else str(v)
 
 
-def render(results: Path, case) -> str:
+def render(results: Path, case) -> str | None:
+    """The summary of ``results/<case>/comparison.json``; None if it is missing (see :func:`main`)."""
     base = results / case.name
     cmp_path = base / "comparison.json"
     if not cmp_path.is_file():
-        return f"{case.name}: no comparison.json yet (run the pipeline first)"
+        return None
     cmp = json.loads(cmp_path.read_text())
     w = max(len(r["label"]) for r in cmp["rows"])
     out = [f"== {case.name}: approximate vs precise design  (case hash {cmp['provenance']['case_hash']})",
@@ -33,10 +35,25 @@ def render(results: Path, case) -> str:
     return "\n".join(out)
 
 
+def make_case_arg(path: str, name: str) -> str:
+    """What ``make case=…`` takes for a case file: its name for the repository's ``cases/<name>.toml``,
+    else the path."""
+    cases = Path(__file__).resolve().parent.parent / "cases"
+    return name if Path(path).resolve() == cases / f"{name}.toml" else path
+
+
 def main(argv=None) -> int:
     args = stage_parser("python -m pipeline.summary").parse_args(argv)
     case = case_or_exit(args.case)
-    print(render(Path(args.out), case))
+    text = render(Path(args.out), case)
+    if text is None:
+        from casefile.cli import missing_input
+
+        print(f"error: {missing_input(Path(args.out) / case.name / 'comparison.json', 'compare')}; run the "
+              f"whole pipeline first (make case={make_case_arg(args.case, case.name)})",
+              file=sys.stderr)
+        return 2
+    print(text)
     return 0
 
 

@@ -59,3 +59,69 @@ def test_a_failing_stage_raises_with_its_message(tmp_path):
     with pytest.raises(StageFailed, match="no usable conjugate") as ei:
         api.run(case, stages=["profile"], out=tmp_path)
     assert ei.value.stage == "conjugate" and ei.value.code == 2
+    assert not (tmp_path / "dca160").exists()       # nothing was written: nothing is left behind
+
+
+def test_a_stage_run_after_a_failed_one_names_the_stage_to_run(tmp_path):
+    """The conjugate stage fails (no usable conjugate); the profile stage run next says to run the
+    conjugate stage, instead of a FileNotFoundError."""
+    from pipeline import stages
+    from casefile.write import to_toml
+
+    case = with_overrides(load_case(ROOT / "cases" / "dca160.toml"),
+                          {"dca.rho_a": 1e6, "conjugate.methods": ["precise"]})
+    path = tmp_path / "case.toml"
+    path.write_text(to_toml(case))
+    conj, prof = stages.select(["profile"])
+    with pytest.raises(stages.StageFailed, match="no usable conjugate"):
+        stages.run_stage(conj, path, tmp_path / "res")
+    with pytest.raises(stages.StageNotReady) as ei:
+        stages.run_stage(prof, path, tmp_path / "res")
+    assert ei.value.run == ["conjugate"] and "conjugate.json is missing" in str(ei.value)
+
+
+def test_a_refused_run_leaves_nothing_behind(tmp_path):
+    """A case object that breaks a rule (built with dataclasses.replace, so never checked), or an
+    unknown stage, is refused before anything is written: no out/<name>/case.toml, and an earlier
+    run's case.toml is left as it was."""
+    import dataclasses
+
+    from pipeline import api
+
+    good = load_case(ROOT / "cases" / "dca160.toml")
+    bad = dataclasses.replace(good, gear=dataclasses.replace(good.gear, zc=161))
+    with pytest.raises(CaseError, match="'gear.zc' = 161"):
+        api.run(bad, stages=["conjugate"], out=tmp_path / "res")
+    assert not (tmp_path / "res").exists()
+    with pytest.raises(ValueError, match="unknown stage"):
+        api.run(good, stages=["conjugat"], out=tmp_path / "res")
+    assert not (tmp_path / "res").exists()
+    earlier = tmp_path / "res" / "dca160" / "case.toml"
+    earlier.parent.mkdir(parents=True)
+    earlier.write_text("# an earlier run's case\n")
+    with pytest.raises(CaseError):
+        api.run(bad, out=tmp_path / "res")
+    assert earlier.read_text() == "# an earlier run's case\n"
+
+
+def test_a_case_file_kept_anywhere_runs_from_python(tmp_path):
+    """api.run on a path outside the repository: the results go to out/<its name>/ (no case.toml
+    is written for a file: the stages read the file itself)."""
+    from pipeline import api
+
+    src = (ROOT / "cases" / "dca160.toml").read_text().replace('name = "dca160"', 'name = "far_gear"')
+    gear = tmp_path / "elsewhere" / "gear.toml"
+    gear.parent.mkdir()
+    gear.write_text(src + '\n[conjugate]\nmethods = ["precise"]\n')
+    r = api.run(gear, stages=["conjugate"], out=tmp_path / "res")
+    assert r.root == tmp_path / "res" / "far_gear" and (r.root / "precise" / "conjugate.json").is_file()
+    assert not (r.root / "case.toml").exists()
+
+
+def test_summary_without_results_says_what_to_run(tmp_path, capsys):
+    """pipeline.summary (the end of make case=…) run before the comparison exists: exit 2, naming it."""
+    from pipeline.summary import main
+
+    assert main([str(ROOT / "cases" / "dca160.toml"), "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "comparison.json is missing: the 'compare' stage writes it" in err and "(make case=dca160)" in err, err

@@ -91,3 +91,79 @@ def test_an_isolated_stage_writes_what_the_in_process_one_writes(tmp_path):
     with pytest.raises(stages.StageFailed) as exc:
         stages.run_stage(st, bad, tmp_path / "bad", isolated=True)
     assert "zf" in str(exc.value) and not (tmp_path / "bad" / "dca160").exists()
+
+
+def _case_file(tmp_path, **overrides):
+    from casefile import load_case, with_overrides
+    from casefile.write import to_toml
+
+    c = with_overrides(load_case(ROOT / "cases" / "dca160.toml"), {"conjugate.methods": ["precise"], **overrides})
+    p = tmp_path / f"case{len(list(tmp_path.glob('case*.toml')))}.toml"
+    p.write_text(to_toml(c))
+    return p, c
+
+
+def _fake_outputs(out, case, stage, case_hash):
+    """The files a stage writes, its JSON carrying ``case_hash`` (nothing computed)."""
+    import json
+
+    st = next(s for s in stages.STAGES if s.name == stage)
+    for m in case.conjugate.methods:
+        for f in st.outputs:
+            p = out / case.name / m / f
+            p.parent.mkdir(parents=True, exist_ok=True)
+            p.write_text(json.dumps({"provenance": {"case_hash": case_hash}}) if f.endswith(".json") else "x")
+
+
+def test_a_stage_whose_input_is_missing_names_the_stages_to_run(tmp_path):
+    """Instead of a FileNotFoundError from inside the stage: which stages to run, in order."""
+    from casefile import case_hash
+
+    path, case = _case_file(tmp_path)
+    out = tmp_path / "res"
+    by = {s.name: s for s in stages.STAGES}
+    with pytest.raises(stages.StageNotReady) as ei:
+        stages.run_stage(by["backlash"], path, out)
+    assert ei.value.run == ["conjugate", "profile"] and ei.value.stage == "backlash"
+    msg = str(ei.value)
+    assert "cs_profile.json is missing: the 'profile' stage writes it" in msg, msg
+    assert "run 'conjugate', then 'profile' first (make profile case=NAME runs them" in msg, msg
+    assert isinstance(ei.value, stages.StageFailed)            # callers that catch StageFailed see it
+    _fake_outputs(out, case, "conjugate", case_hash(case))
+    with pytest.raises(stages.StageNotReady) as ei:
+        stages.run_stage(by["backlash"], path, out)
+    assert ei.value.run == ["profile"] and ei.value.path.name == "cs_profile.json"
+    with pytest.raises(stages.StageNotReady) as ei:         # the FEA: mesh, after profile
+        stages.run_stage(by["fea"], path, out, isolated=True)
+    assert ei.value.run == ["profile", "mesh"]
+
+
+def test_a_stage_after_one_that_failed_for_a_changed_case_is_refused(tmp_path):
+    """Inputs written for another case (the earlier stage failed, or was not rerun, after the case
+    changed) are not read: the message says so and names the stage to run again."""
+    from casefile import case_hash
+
+    path, case = _case_file(tmp_path)
+    out = tmp_path / "res"
+    _fake_outputs(out, case, "conjugate", "0123456789abcdef")
+    with pytest.raises(stages.StageNotReady) as ei:
+        stages.run_stage(stages.select(["profile"])[-1], path, out)
+    assert ei.value.run == ["conjugate"]
+    assert f"written for another case (case hash 0123456789abcdef; this case's is {case_hash(case)})" in str(ei.value)
+
+
+@pytest.mark.skipif(shutil.which("make") is None, reason="no make")
+def test_make_runs_a_case_file_kept_anywhere(tmp_path):
+    """``make case=/any/path/gear.toml``: the stages read that file, the stamps and results go to
+    results/<the file's name>/; a path that is no case stops make with the loader's message."""
+    src = (ROOT / "cases" / "dca160.toml").read_text().replace('name = "dca160"', 'name = "elsewhere_gear"')
+    gear = tmp_path / "gear.toml"
+    gear.write_text(src)
+    p = subprocess.run(["make", "-n", "-C", str(ROOT), f"case={gear}"], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert f"-m conjugate {gear} --out results" in p.stdout
+    assert "touch results/elsewhere_gear/conjugate.stamp" in p.stdout
+    assert f"-m pipeline.summary {gear} --out results" in p.stdout
+    p = subprocess.run(["make", "-n", "-C", str(ROOT), f"case={tmp_path}/none.toml"], capture_output=True,
+                       text=True, timeout=120)
+    assert p.returncode != 0 and f"case file '{tmp_path}/none.toml': does not exist" in p.stderr, p.stderr
