@@ -193,7 +193,8 @@ _SCALE = np.array([UM, UM, 1e-3, UM, UM, UM])  # µm for lengths, mrad for the a
 
 
 def fit_flank(q: np.ndarray, mode: str = "clearance", x0: np.ndarray | None = None,
-              keep_out: np.ndarray | list | None = None, continuous: bool = False) -> FitResult:
+              keep_out: np.ndarray | list | None = None, continuous: bool = False,
+              min_line: float = 0.0) -> FitResult:
     """Fit the concave–line–convex chain to ordered points q (n, 2) in S2 (mm).
 
     Parameters
@@ -207,8 +208,11 @@ def fit_flank(q: np.ndarray, mode: str = "clearance", x0: np.ndarray | None = No
         arrays is a list of separately ordered paths (see ``continuous``)
     continuous : in "clearance" mode, make the constraint hold on the curves through the points,
         not only at them: each constrained point must clear the chain by the margin of
-        :func:`continuity_margins` (q and every keep-out path are taken as ordered samples of
-        smooth curves). False keeps the constraint at the samples only.
+        :func:`continuity_margins` for the chain's own curvature 1/min(ρc, ρv) (q and every
+        keep-out path are taken as ordered samples of smooth curves). False keeps the constraint
+        at the samples only.
+    min_line : shortest line the chain may have (mm): a fitted line 0 < L < min_line (a piece a
+        mesher cannot take) is refitted with L = 0, the arcs joined directly.
 
     Raises ValueError when the optimiser does not converge (message carries its status). An
     SLSQP stall (status 8) is restarted from where it stopped (continuous mode); if it still stalls, the fit is
@@ -220,35 +224,52 @@ def fit_flank(q: np.ndarray, mode: str = "clearance", x0: np.ndarray | None = No
     if q.ndim != 2 or q.shape[1] != 2 or len(q) < MIN_POINTS:
         raise ValueError(f"need at least {MIN_POINTS} points of shape (n, 2), got {q.shape}")
     v0 = initial_guess(q) if x0 is None else np.asarray(x0, dtype=float)
+    out = _fit(q, mode, v0, keep_out, continuous, line=True)
+    if 0.0 < out.fit.L < min_line:
+        v1 = out.fit.vector()
+        v1[3] = 0.0
+        out = _fit(q, mode, v1, keep_out, continuous, line=False)
+    return out
 
-    def res(z):  # deviations in µm as a function of scaled offsets
-        return _deviation(v0 + z * _SCALE, q) / UM
 
-    lb = np.full(6, -np.inf)
-    lb[3] = -v0[3] / UM  # L >= 0
-    lb[4], lb[5] = (1e-3 - v0[4]) / UM, (1e-3 - v0[5]) / UM
-    z0 = np.clip(np.zeros(6), lb, np.inf)
-    ls = optimize.least_squares(res, z0, bounds=(lb, np.full(6, np.inf)), xtol=1e-14, ftol=1e-14,
+def _fit(q: np.ndarray, mode: str, v0: np.ndarray, keep_out, continuous: bool, line: bool) -> FitResult:
+    """:func:`fit_flank` from the start ``v0``; ``line`` False keeps L at v0's (0: no line)."""
+    free = np.array([True, True, True, line, True, True])
+
+    def full(zf):   # scaled offsets of the free parameters → all six
+        z = np.zeros(6)
+        z[free] = zf
+        return z
+
+    def res(zf):  # deviations in µm as a function of scaled offsets
+        return _deviation(v0 + full(zf) * _SCALE, q) / UM
+
+    lb6 = np.full(6, -np.inf)
+    lb6[3] = -v0[3] / UM  # L >= 0
+    lb6[4], lb6[5] = (1e-3 - v0[4]) / UM, (1e-3 - v0[5]) / UM
+    lb = lb6[free]
+    z0 = np.clip(np.zeros(len(lb)), lb, np.inf)
+    ls = optimize.least_squares(res, z0, bounds=(lb, np.full(len(lb), np.inf)), xtol=1e-14, ftol=1e-14,
                                 gtol=1e-14, max_nfev=20000)
     if ls.status <= 0:
         raise ValueError(f"least-squares arc fit did not converge: {ls.message} (cost {ls.cost:.3g} µm²)")
     z_lsq = ls.x
-    lsq = FlankFit.from_vector(v0 + z_lsq * _SCALE)
+    lsq = FlankFit.from_vector(v0 + full(z_lsq) * _SCALE)
     d_lsq = res(z_lsq)
     if mode == "lsq":
         return FitResult(lsq, mode, d_lsq, lsq.piece_of(q), lsq, d_lsq, int(ls.nfev))
 
     # clearance: start from the lsq fit shifted to the free side by its worst cut, then SLSQP
-    z_start = z_lsq.copy()
+    z6 = full(z_lsq)
     shift = max(0.0, -d_lsq.min()) + 1e-3
     # moving T along −n by `shift` µm with both radii adjusted keeps the chain's shape and
     # moves every point's deviation up by `shift`
     nvec = lsq.n
-    z_start[0] -= shift * nvec[0]
-    z_start[1] -= shift * nvec[1]
-    z_start[4] += shift
-    z_start[5] -= shift
-    z_start = np.maximum(z_start, lb)
+    z6[0] -= shift * nvec[0]
+    z6[1] -= shift * nvec[1]
+    z6[4] += shift
+    z6[5] -= shift
+    z_start = np.maximum(z6[free], lb)
     hist = []
 
     def obj(z):
@@ -263,27 +284,38 @@ def fit_flank(q: np.ndarray, mode: str = "clearance", x0: np.ndarray | None = No
     paths = [k for k in paths if len(k)]
     qc = q if not paths else np.concatenate([q] + paths)
     if continuous:
-        r_min = min(lsq.rho_c, lsq.rho_v) / 1.05      # the radii move by µm in the fit: 5 % is ample
-        margin = np.concatenate([continuity_margins(p, 1.0 / r_min) for p in [q] + paths]) / UM
-        margin += CLEARANCE_FLOOR_UM
+        # margin(z) = max over a sample's two intervals of A + k_chain(z)·B (continuity_terms), with the
+        # chain's own curvature bound k_chain = 1/min(ρc, ρv) of the parameters being evaluated: the
+        # margins the result meets are those of the result, whatever its radii (no assumed radius)
+        terms = [continuity_terms(p) for p in [q] + paths]
+        A = np.concatenate([t[0] for t in terms]) / UM
+        B = np.concatenate([t[1] for t in terms]) / UM
+
+        def margin_of(z):
+            v = v0 + full(z) * _SCALE
+            k_chain = 1.0 / max(min(v[4], v[5]), 1e-300)
+            return np.max(A + k_chain * B, axis=1) + CLEARANCE_FLOOR_UM
     else:
-        margin = np.zeros(len(qc))
+        def margin_of(z):
+            return np.zeros(len(qc))
 
     def cres(z):
-        return _deviation(v0 + z * _SCALE, qc) / UM - margin
+        return _deviation(v0 + full(z) * _SCALE, qc) / UM - margin_of(z)
 
     # start feasible for the keep-out points too
     shift2 = max(0.0, -cres(z_start).min())
     if shift2 > 0:
-        z_start[0] -= (shift2 + 1e-3) * nvec[0]
-        z_start[1] -= (shift2 + 1e-3) * nvec[1]
-        z_start[4] += shift2 + 1e-3
-        z_start[5] -= shift2 + 1e-3
+        z6 = full(z_start)
+        z6[0] -= (shift2 + 1e-3) * nvec[0]
+        z6[1] -= (shift2 + 1e-3) * nvec[1]
+        z6[4] += shift2 + 1e-3
+        z6[5] -= shift2 + 1e-3
+        z_start = z6[free]
     cons = {"type": "ineq", "fun": cres, "jac": lambda z: _fd_jac(cres, z)}
     z, restarts, nit = z_start, 0, 0
     while True:
         out = optimize.minimize(obj, z, jac=jac, method="SLSQP", constraints=[cons],
-                                bounds=list(zip(lb, [None] * 6)),
+                                bounds=list(zip(lb, [None] * len(lb))),
                                 options={"maxiter": 500, "ftol": 1e-12},
                                 callback=lambda z: hist.append(obj(z)))
         nit += int(out.nit)
@@ -299,10 +331,8 @@ def fit_flank(q: np.ndarray, mode: str = "clearance", x0: np.ndarray | None = No
     if not (out.success or stalled) or dc.min() < -1e-6:
         raise ValueError(f"clearance arc fit did not converge: {out.message}; min deviation "
                          f"{d.min():.3g} µm; objective history {hist[-10:]}")
-    fit = FlankFit.from_vector(v0 + z * _SCALE)
-    if continuous and min(fit.rho_c, fit.rho_v) < r_min:
-        raise ValueError(f"clearance arc fit: a fitted radius ({min(fit.rho_c, fit.rho_v):.6g} mm) fell below the "
-                         f"{r_min:.6g} mm its continuity margins assume")
+    fit = FlankFit.from_vector(v0 + full(z) * _SCALE)
+    margin = margin_of(z)
     info = {"status": int(out.status), "message": str(out.message), "restarts": restarts,
             "accepted_stalled": bool(not out.success and stalled), "continuous": bool(continuous),
             "margin_max_um": float(margin.max()) if len(margin) else 0.0,
@@ -310,31 +340,54 @@ def fit_flank(q: np.ndarray, mode: str = "clearance", x0: np.ndarray | None = No
     if info["accepted_stalled"]:
         warnings.warn(f"clearance arc fit: SLSQP stalled (status 8) after {restarts} restarts; accepted: "
                       f"feasible (constraint min {dc.min():.3g} µm) and objective stagnated", RuntimeWarning,
-                      stacklevel=2)
+                      stacklevel=3)
     return FitResult(fit, mode, d, fit.piece_of(q), lsq, d_lsq, nit, info)
+
+
+def clearance_shift(fit: FlankFit, q: np.ndarray, keep_out: list | None = None, continuous: bool = False) -> float:
+    """Smallest move δ ≥ 0 (mm) of the chain along −n (:meth:`FlankFit.offset`, which raises every
+    point's deviation by exactly δ) after which the points q and the keep-out paths clear it: at the
+    samples, or (``continuous``) by the margins of :func:`continuity_terms` for the moved chain's own
+    curvature 1/min(ρc + δ, ρv − δ), plus ``CLEARANCE_FLOOR_UM``, as the clearance fit's constraint."""
+    paths = [np.asarray(q, float)] + [np.asarray(k, float) for k in (keep_out or []) if len(k)]
+    d = np.concatenate([fit.deviation(p) for p in paths])
+    if not continuous:
+        return max(0.0, float(-d.min()))
+    terms = [continuity_terms(p) for p in paths]
+    A, B = np.concatenate([t[0] for t in terms]), np.concatenate([t[1] for t in terms])
+    delta = 0.0
+    for _ in range(20):     # δ grows monotonically to the fixed point (the margins grow with δ)
+        k_chain = 1.0 / min(fit.rho_c + delta, fit.rho_v - delta)
+        need = float(np.max(np.max(A + k_chain * B, axis=1) + CLEARANCE_FLOOR_UM * UM - d))
+        if need <= delta:
+            break
+        delta = need
+    return max(0.0, delta)
 
 
 CLEARANCE_FLOOR_UM = 1e-5   # continuous mode: clearance kept above round-off of the chain's evaluation (µm)
 MAX_RESTARTS = 3            # SLSQP restarts after a stall
 
 
-def continuity_margins(p: np.ndarray, k_chain: float, gap_factor: float = 10.0) -> np.ndarray:
-    """Clearance (mm) each sample of an ordered curve needs so that the curve clears the chain
-    everywhere between the samples, not only at them.
+def continuity_terms(p: np.ndarray, gap_factor: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
+    """The two parts of :func:`continuity_margins` per sample and per adjacent interval: arrays A, B of
+    shape (n, 2) (mm, mm²) with margin(k_chain) = max(A + k_chain·B) over the two intervals.
 
     Between two samples a chord h apart, the signed distance d(s) of a smooth curve from the
     G1 chain has |d''| ≤ κ_curve + κ_chain (the distance function's Hessian is bounded by the
     chain's curvature, < k_chain, and the curve's own curvature enters through γ''), so the
     curve dips at most K·h²/8 below the linear interpolation of its end values, with
     K = 2·max(three-point curvature of the neighbouring samples) + k_chain (the factor 2 covers
-    the curvature estimate) and h enlarged by 1 % for arc length over chord. A sample needs the
-    larger margin of its two intervals. Consecutive samples further apart than ``gap_factor``
-    times the median spacing are not one curve (a zone's end) and get no interval.
+    the curvature estimate) and h enlarged by 1 % for arc length over chord: A = 2κ·(1.01h)²/8,
+    B = (1.01h)²/8. A sample needs the larger margin of its two intervals (column 0: the interval
+    before it, 1: after it). Consecutive samples further apart than ``gap_factor`` times the median
+    spacing are not one curve (a zone's end) and get no interval (A = B = 0).
     """
     p = np.asarray(p, float)
     n = len(p)
+    A, B = np.zeros((n, 2)), np.zeros((n, 2))
     if n < 2:
-        return np.zeros(n)
+        return A, B
     h = np.linalg.norm(np.diff(p, axis=0), axis=1)
     link = h <= gap_factor * np.median(h)
     kap = np.zeros(n)
@@ -347,12 +400,19 @@ def continuity_margins(p: np.ndarray, k_chain: float, gap_factor: float = 10.0) 
         ok = link[:-1] & link[1:]
         kap[1:-1] = np.where(ok, k3, 0.0)
         kap[0], kap[-1] = kap[1], kap[-2]
-    k_int = 2 * np.maximum(kap[:-1], kap[1:]) + k_chain
-    m_int = np.where(link, k_int * (1.01 * h) ** 2 / 8, 0.0)
-    out = np.zeros(n)
-    out[:-1] = m_int
-    out[1:] = np.maximum(out[1:], m_int)
-    return out
+    hh = np.where(link, (1.01 * h) ** 2 / 8, 0.0)
+    a_int = 2 * np.maximum(kap[:-1], kap[1:]) * hh
+    A[1:, 0], B[1:, 0] = a_int, hh        # the interval before sample i + 1
+    A[:-1, 1], B[:-1, 1] = a_int, hh      # the interval after sample i
+    return A, B
+
+
+def continuity_margins(p: np.ndarray, k_chain: float, gap_factor: float = 10.0) -> np.ndarray:
+    """Clearance (mm) each sample of an ordered curve needs so that the curve clears a G1 chain whose
+    curvature is below ``k_chain`` (1/mm) everywhere between the samples, not only at them
+    (:func:`continuity_terms`: max over the sample's two intervals of K·h²/8)."""
+    A, B = continuity_terms(p, gap_factor)
+    return np.max(A + k_chain * B, axis=1)
 
 
 def _fd_jac(f, z, h: float = 1e-4) -> np.ndarray:

@@ -111,3 +111,64 @@ def test_continuity_margins_bound_the_dip_between_samples():
     p2 = np.vstack([p, p[-1] + [0.05, 0.0] + p - p[0]])
     m2 = continuity_margins(p2, 0.0)
     assert m2.max() <= 3 * sag
+
+
+def _noisy(seed=1, noise_um=0.2, n=400):
+    rng = np.random.default_rng(seed)
+    q = chain_points(TRUE, n=n)
+    nrm = np.gradient(q, axis=0)
+    nrm = np.stack([nrm[:, 1], -nrm[:, 0]], -1) / np.linalg.norm(nrm, axis=1)[:, None]
+    return q + (noise_um * 1e-3 * rng.standard_normal(len(q)))[:, None] * nrm
+
+
+def test_continuous_clearance_fit_meets_the_margins_of_its_own_radii():
+    """continuous=True: each point clears the fitted chain by the continuity margin for the chain's own
+    curvature 1/min(ρc, ρv) of the result (not of a radius assumed beforehand), for any gear size: the
+    same noisy points scaled by 0.3 and 1.6 (radii 0.15–0.99 mm) meet it."""
+    from conjugate.arcfit import CLEARANCE_FLOOR_UM, continuity_margins
+
+    for s in (0.3, 1.0, 1.6):
+        q = _noisy() * s
+        r = fit_flank(q, "clearance", continuous=True)
+        k_chain = 1.0 / min(r.fit.rho_c, r.fit.rho_v)
+        need = continuity_margins(q, k_chain) * 1e3 + CLEARANCE_FLOOR_UM
+        assert (r.deviation_um - need).min() > -1e-6, s
+        assert r.optimizer["constraint_min_um"] > -1e-6
+
+
+def test_clearance_shift_is_the_smallest_move_that_clears():
+    """arcfit.clearance_shift (the profile stage's fit = "lsq"): the least-squares chain moved by δ
+    clears every point and keep-out path (with the continuity margins of the moved chain), and by less
+    than δ it would not."""
+    from conjugate.arcfit import CLEARANCE_FLOOR_UM, clearance_shift, continuity_margins
+
+    q = _noisy()
+    ko = [chain_points(TRUE, n=200)[::3] + [1e-4, 0.0]]      # a path 0.1 µm off the chain
+    ls = fit_flank(q, "lsq")
+    assert ls.deviation_um.min() < 0                          # a plain lsq chain cuts points
+    for cont in (False, True):
+        d = clearance_shift(ls.fit, q, ko, continuous=cont)
+        moved = ls.fit.offset(d)
+        k = 1.0 / min(moved.rho_c, moved.rho_v)
+
+        def slack(f):
+            out = []
+            for p in [q] + ko:
+                need = continuity_margins(p, k) + CLEARANCE_FLOOR_UM * 1e-3 if cont else 0.0
+                out.append(f.deviation(p) - need)
+            return np.concatenate(out).min()
+        assert slack(moved) > -1e-12
+        assert slack(ls.fit.offset(d * (1 - 1e-6))) < 0
+
+
+def test_a_line_shorter_than_min_line_is_refitted_away():
+    """Points of a chain without a line: the free fit leaves L of a few nm (identifiable only to
+    ~sqrt(ρ·dev)); with min_line it is refitted with L = 0 exactly (the arcs joined directly) and the
+    fit is as good (a mesher gets no piece shorter than min_line)."""
+    f = FlankFit(TRUE.xT, TRUE.yT, TRUE.alpha, 0.0, TRUE.rho_c, TRUE.rho_v)
+    q = chain_points(f, L=0.0)
+    for mode in ("lsq", "clearance"):
+        free = fit_flank(q, mode)
+        pinned = fit_flank(q, mode, min_line=1e-4)
+        assert 0 < free.fit.L < 1e-4                  # measured: 22 nm
+        assert pinned.fit.L == 0.0 and pinned.max_um < 1e-3
