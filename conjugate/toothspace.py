@@ -74,26 +74,43 @@ def _fillet(C_flank, rho, R, f, inside_space: bool, near) -> tuple[np.ndarray, n
     return centre, C_flank + rho * u, on_circle
 
 
+MIN_PIECE_M = 1e-3   # shortest CS tooth-space piece, in modules: a shorter one is never built (a mesher cannot
+                     # take it: gmsh's geometric tolerance is ~1e-8 of the model, 0.2–2 nm on catalogue gears)
+TIP_RULES = {
+    "c_tip": "tip circle at clearance c_tip, filleted to the convex arc",
+    "raised": "tip circle raised above the smallest fitting one until the tip fillet and tip arc are at least "
+              "the shortest piece",
+    "fully_rounded": "fully rounded CS tip (the two tip fillets meet on the tooth middle)",
+    "tangent": "tip circle tangent to the convex arc at its innermost point (the convex circle stays outside the "
+               "c_tip circle; no tip fillet)",
+}
+
+
 def _tip_end_margin(fit: FlankFit, zc: int, R: float, f: float) -> float:
     """S2-angle margin (rad) between the tip fillet's end on the tip circle R and the tooth middle."""
     try:
-        _, _, on_circle = _fillet(fit.Cv, fit.rho_v, R, f, False, fit.V)
+        centre, _, on_circle = _fillet(fit.Cv, fit.rho_v, R, f, False, fit.V)
     except ValueError:
         return -np.inf
+    if (_ang(centre - fit.Cv) - _ang(fit.V - fit.Cv)) % (2 * math.pi) >= math.pi:
+        return -np.inf          # it would touch the convex circle before V, off the arc
     return _ang(on_circle) - (math.pi / 2 - math.pi / zc)
 
 
-def _tip_end_margins(fit: FlankFit, zc: int, R: np.ndarray, f: float) -> np.ndarray:
-    """:func:`_tip_end_margin` for an array of tip-circle radii R (mm) in one vectorised pass: the
-    tip fillet circle (radius f, externally tangent to the circle R, internally to the convex arc)
-    by the two-circle intersection of its centre; −inf where there is none."""
+def _tip_fillets(fit: FlankFit, zc: int, R: np.ndarray, f: float) -> tuple[np.ndarray, np.ndarray]:
+    """For an array of tip-circle radii R (mm), in one vectorised pass: the S2-angle margin (rad)
+    between the tip fillet's end on the circle R and the tooth middle (:func:`_tip_end_margin`) and
+    the fillet's arc length (mm); the tip fillet circle (radius f, externally tangent to the circle R,
+    internally to the convex arc) by the two-circle intersection of its centre; margin −inf and
+    length 0 where there is none."""
     Cv = fit.Cv
+    R = np.asarray(R, float)
     r1, r2 = R + f, fit.rho_v - f
     d = float(np.hypot(*Cv))
     e = Cv / d
     a = (r1**2 - r2**2 + d**2) / (2 * d)
     h2 = r1**2 - a**2
-    ok = (d <= r1 + r2) & (d >= np.abs(r1 - r2)) & (h2 >= 0)
+    ok = (d <= r1 + r2) & (d >= np.abs(r1 - r2)) & (h2 >= 0) & (r2 > 0)
     h = np.sqrt(np.maximum(h2, 0.0))
     perp = np.array([-e[1], e[0]])
     m = a[:, None] * e[None, :]
@@ -107,33 +124,163 @@ def _tip_end_margins(fit: FlankFit, zc: int, R: np.ndarray, f: float) -> np.ndar
     best = np.where((dist(c1) <= dist(c2))[:, None], c1, c2)
     on = R[:, None] * best / np.linalg.norm(best, axis=1)[:, None]
     marg = np.arctan2(on[:, 1], on[:, 0]) - (math.pi / 2 - math.pi / zc)
-    return np.where(ok, marg, -np.inf)
+    # the fillet must touch the convex arc beyond V, where the chain runs on from V (angle about Cv grows
+    # along the flank direction d: V − Cv = ρv·n and d is n turned by +90°)
+    a_t = np.arctan2(best[:, 1] - Cv[1], best[:, 0] - Cv[0])
+    ok = ok & ((a_t - a_near) % (2 * np.pi) < np.pi)
+    u_flank = (best - Cv) / np.linalg.norm(best - Cv, axis=1)[:, None]     # towards the fillet centre
+    u_circle = -best / np.linalg.norm(best, axis=1)[:, None]               # from the centre to the circle
+    turn = np.arccos(np.clip(np.sum(u_flank * u_circle, axis=1), -1.0, 1.0))
+    return np.where(ok, marg, -np.inf), np.where(ok, f * turn, 0.0)
 
 
-def tip_radius(fit: FlankFit, zc: int, r_nominal: float, f: float) -> float:
-    """CS tip-circle radius: the nominal one (clearance c_tip) if the convex arc reaches it inside
-    the tooth; otherwise the smallest larger radius at which the tip fillet still ends inside the
-    tooth (margin 0: a fully rounded CS tip), found by a scan and bisection to 1e-12 mm.
+def _tip_end_margins(fit: FlankFit, zc: int, R: np.ndarray, f: float) -> np.ndarray:
+    """:func:`_tip_end_margin` for an array of tip-circle radii R (mm) in one vectorised pass."""
+    return _tip_fillets(fit, zc, R, f)[0]
 
-    A convex arc whose circle stays outside the nominal tip circle, or that meets it beyond the
-    tooth middle, cannot be cut at r_nominal: the CS tooth is then shorter (more clearance).
+
+def innermost_point(fit: FlankFit) -> np.ndarray:
+    """The convex circle's point nearest the gear centre (S2, mm): where a tip circle is tangent to it."""
+    Cv = fit.Cv
+    return Cv * (1.0 - fit.rho_v / float(np.hypot(*Cv)))
+
+
+def tip_construction(fit: FlankFit, zc: int, r_nominal: float, f: float, min_piece: float = 0.0) -> tuple[str, float]:
+    """How the CS tooth ends at its tip: (rule, tip-circle radius R in mm); rules :data:`TIP_RULES`.
+
+    In order: ``c_tip`` — the nominal circle (clearance c_tip) if the convex arc, filleted to it,
+    ends inside the tooth, leaving a tip arc; ``tangent`` — if the convex circle stays outside the
+    nominal circle and its innermost point lies inside the tooth, the tip circle through that point
+    (tangent to the arc: G1 without a fillet); ``fully_rounded`` — the smallest larger radius at which
+    the tip fillet still ends inside the tooth (the fillets of the two flanks meet on the middle).
+    Every piece is at least ``min_piece`` long (mm): when the rule's fillet or tip arc would be shorter,
+    the radius is ``raised`` to the smallest one at which both are at least that (scan, bisection to
+    1e-12 mm). ValueError when no radius works (the message names the geometric cause).
     """
-    if _tip_end_margin(fit, zc, r_nominal, f) > 0:
-        return r_nominal
-    lo = max(r_nominal, float(np.linalg.norm(fit.Cv)) - fit.rho_v)
-    grid = lo + np.linspace(0.0, 2 * fit.rho_v, 4001)[1:]
-    m = _tip_end_margins(fit, zc, grid, f)
-    ok = np.nonzero(m > 0)[0]
-    if len(ok) == 0:
-        raise ValueError("no CS tip circle fits: the convex arc never ends inside the CS tooth")
-    i = ok[0]
-    a, b = (grid[i - 1] if i else lo), grid[i]
-    for _ in range(200):
-        mid = 0.5 * (a + b)
-        a, b = (a, mid) if _tip_end_margin(fit, zc, mid, f) > 0 else (mid, b)
-        if b - a < 1e-12:
+    th_mid = math.pi / 2 - math.pi / zc
+
+    def pieces_ok(R: np.ndarray) -> np.ndarray:
+        marg, flen = _tip_fillets(fit, zc, R, f)
+        return (marg > 0) & (marg * R >= min_piece) & (flen >= min_piece)
+
+    def smallest(pred, lo: float) -> float:
+        """Smallest R > lo with pred(R), pred monotone over the scan (2ρv beyond lo)."""
+        grid = lo + np.linspace(0.0, 2 * fit.rho_v, 4001)[1:]
+        ok = np.nonzero(pred(grid))[0]
+        if len(ok) == 0:
+            raise ValueError("no CS tip circle fits: the convex arc never ends inside the CS tooth")
+        i = ok[0]
+        a, b = (grid[i - 1] if i else lo), grid[i]
+        for _ in range(200):
+            mid = 0.5 * (a + b)
+            a, b = (a, mid) if pred(np.array([mid]))[0] else (mid, b)
+            if b - a < 1e-12:
+                break
+        return float(b)
+
+    marg0 = _tip_end_margin(fit, zc, r_nominal, f)
+    if marg0 > 0:
+        if pieces_ok(np.array([r_nominal]))[0]:
+            return "c_tip", r_nominal
+        return "raised", smallest(pieces_ok, r_nominal)
+    r_in = float(np.hypot(*fit.Cv)) - fit.rho_v
+    p_in = innermost_point(fit)
+    beyond_v = (_ang(p_in - fit.Cv) - _ang(fit.V - fit.Cv)) % (2 * math.pi) < math.pi
+    if r_in >= r_nominal and beyond_v and (_ang(p_in) - th_mid) * r_in >= max(min_piece, 1e-9):
+        return "tangent", r_in
+    lo = max(r_nominal, r_in)
+    R = smallest(lambda R: _tip_fillets(fit, zc, R, f)[0] > 0, lo)
+    if _tip_fillets(fit, zc, np.array([R]), f)[1][0] >= min_piece:
+        return "fully_rounded", R
+    return "raised", smallest(pieces_ok, R)
+
+
+def tip_radius(fit: FlankFit, zc: int, r_nominal: float, f: float, min_piece: float = 0.0) -> float:
+    """CS tip-circle radius of :func:`tip_construction` (mm)."""
+    return tip_construction(fit, zc, r_nominal, f, min_piece)[1]
+
+
+def _floor3(x: float) -> float:
+    """x rounded down to 3 significant digits (a suggested limit must itself be accepted)."""
+    if x <= 0:
+        return 0.0
+    e = math.floor(math.log10(x)) - 2
+    return math.floor(x / 10**e) * 10**e
+
+
+def _largest(works, hi: float, n: int = 40) -> float | None:
+    """Largest v in (0, hi] with works(v), assuming works holds below some limit and fails above it:
+    hi, then hi·2^(−j/2) down to hi/2²⁰ until one works, bisection (n steps) up to the first failing one,
+    rounded down to 3 significant digits and checked; None if none of them works."""
+    if works(hi):
+        return hi
+    bad, good = hi, None
+    for j in range(1, 41):
+        v = hi * 2.0 ** (-j / 2)
+        if works(v):
+            good = v
             break
-    return float(b)
+        bad = v
+    if good is None:
+        return None
+    for _ in range(n):
+        mid = 0.5 * (good + bad)
+        good, bad = (mid, bad) if works(mid) else (good, mid)
+    v = _floor3(good)
+    while v > 0 and not works(v):
+        v = _floor3(v * (1 - 1e-3))
+    return v
+
+
+def refusal(case, fit: FlankFit, reason: str):
+    """The :class:`casefile.CaseError` for a tooth space that cannot be built around ``fit``: which
+    ``[cs_profile]`` key causes it and the value that would work, found by rebuilding with that key
+    changed alone (in order: ``offset`` — the flank moved into the material, ``c_tip`` — tip and bottom
+    circles that leave no tooth, ``fillet`` — a fillet that does not fit), or else the design itself
+    (named by ``gear.w0_star``)."""
+    from casefile import CaseError
+
+    from .dca import DCAFlank
+
+    cp, zc, mp = case.cs_profile, case.gear.zc, MIN_PIECE_M * case.gear.m
+    fl = DCAFlank.from_case(case)
+    a = case.neutral.major_radius
+    where = f"CS tooth space ({reason})"
+
+    def works(ft: FlankFit, c: float, f: float) -> bool:
+        try:
+            rule, r_tip = tip_construction(ft, zc, a + fl.y_root + c, f, mp)
+            CSToothSpace(fit=ft, zc=zc, r_bottom=a + fl.y_tip + c, r_tip=r_tip, fillet=f, tip_rule=rule,
+                         min_piece=mp)
+            return True
+        except ValueError:
+            return False
+
+    f, c, off = cp.fillet, cp.c_tip, cp.offset
+    if off > 0:
+        base = fit.offset(-off)
+        if works(base, c, f):
+            v = _largest(lambda d: works(base.offset(d), c, f), off)
+            return CaseError("cs_profile.offset", off, f"moving the CS flank {off * 1e3:.3g} µm into the material "
+                             f"leaves no CS tooth: {where}; the largest offset that does not is {(v or 0.0):.3g} mm")
+    r_fit = min(fit.rho_c, fit.rho_v)
+    if f < r_fit and not works(fit, c, f):
+        v = _largest(lambda x: works(fit, x, f), c)
+        if v is not None and v < c:
+            return CaseError("cs_profile.c_tip", c, f"the tip and bottom circles at clearance c_tip (radii "
+                             f"{a + fl.y_root + c:.4f} and {a + fl.y_tip + c:.4f} mm) leave no CS tooth around the "
+                             f"fitted flank: {where}; use cs_profile.c_tip <= {v:.3g}")
+    if not works(fit, c, f):
+        v = _largest(lambda x: works(fit, c, x), min(f, r_fit * (1 - 1e-9)))
+        if v is not None and v < f:
+            return CaseError("cs_profile.fillet", f, f"the CS fillets of this radius do not fit the fitted flank "
+                             f"(they must be smaller than its radii, concave {fit.rho_c:.4g} mm and convex "
+                             f"{fit.rho_v:.4g} mm, and end inside the CS tooth): {where}; use "
+                             f"cs_profile.fillet <= {v:.3g}")
+    return CaseError("gear.w0_star", case.gear.w0_star, f"no CS tooth can be built around the fitted flank "
+                     f"(concave {fit.rho_c:.4g} mm, line {fit.L * 1e3:.3g} µm, convex {fit.rho_v:.4g} mm) with any "
+                     f"cs_profile.c_tip, fillet or offset: {where}; the conjugate zones of this gear leave no CS "
+                     "tooth: change the deformation (gear.w0_star) or the FS tooth ([dca])")
 
 
 @dataclass(frozen=True)
@@ -147,6 +294,8 @@ class CSToothSpace:
     r_bottom, r_tip : tooth-space bottom and CS tip circle radii (mm)
     fillet : fillet radius (mm)
     method, case_name : provenance labels
+    tip_rule : how the tooth ends at its tip (:data:`TIP_RULES`, :func:`tip_construction`)
+    min_piece : shortest piece (mm): a chain with a shorter one is refused (ValueError)
     pieces : the chain (built in ``__post_init__``), left tip middle → right tip middle
     names : a name for each piece
     """
@@ -158,6 +307,8 @@ class CSToothSpace:
     fillet: float
     method: str = ""
     case_name: str = ""
+    tip_rule: str = ""          # TIP_RULES key ("" read from an older file: a tip fillet, as "c_tip")
+    min_piece: float = 0.0      # shortest piece accepted (mm), MIN_PIECE_M·m
     pieces: tuple[Piece, ...] = field(default=(), compare=False)
     names: tuple[str, ...] = field(default=(), compare=False)
 
@@ -169,14 +320,20 @@ class CSToothSpace:
     # ------------------------------------------------------------ construction
     @classmethod
     def from_case(cls, case, fit: FlankFit, method: str = "") -> "CSToothSpace":
+        """The tooth space of a case around a fitted flank; a construction that fails raises
+        :class:`casefile.CaseError` naming the ``[cs_profile]`` key to change (:func:`refusal`)."""
         from .dca import DCAFlank
 
         fl = DCAFlank.from_case(case)
         c, f, zc = case.cs_profile.c_tip, case.cs_profile.fillet, case.gear.zc
         a = case.neutral.major_radius           # the cam's major radius (= case.a for ellipse, four_arc)
-        r_tip = tip_radius(fit, zc, a + fl.y_root + c, f)
-        return cls(fit=fit, zc=zc, r_bottom=a + fl.y_tip + c, r_tip=r_tip, fillet=f, method=method,
-                   case_name=case.name)
+        mp = MIN_PIECE_M * case.gear.m
+        try:
+            rule, r_tip = tip_construction(fit, zc, a + fl.y_root + c, f, mp)
+            return cls(fit=fit, zc=zc, r_bottom=a + fl.y_tip + c, r_tip=r_tip, fillet=f, method=method,
+                       case_name=case.name, tip_rule=rule, min_piece=mp)
+        except ValueError as exc:
+            raise refusal(case, fit, str(exc)) from None
 
     def _build(self) -> tuple[tuple[Piece, ...], tuple[str, ...]]:
         ft, f = self.fit, self.fillet
@@ -189,11 +346,14 @@ class CSToothSpace:
         except ValueError:
             raise ValueError(f"the concave arc (centre {Cc}, radius {ft.rho_c:.4f}) cannot be filleted to the "
                              f"bottom circle R = {self.r_bottom:.4f} mm") from None
-        try:
-            Ft, kt_fl, kt_c = _fillet(Cv, ft.rho_v, self.r_tip, f, False, V)
-        except ValueError:
-            raise ValueError(f"the convex arc (centre {Cv}, radius {ft.rho_v:.4f}) cannot be filleted to the "
-                             f"tip circle R = {self.r_tip:.4f} mm") from None
+        if self.tip_rule == "tangent":   # the tip circle touches the convex arc: no fillet
+            Ft = kt_fl = kt_c = innermost_point(ft)
+        else:
+            try:
+                Ft, kt_fl, kt_c = _fillet(Cv, ft.rho_v, self.r_tip, f, False, V)
+            except ValueError:
+                raise ValueError(f"the convex arc (centre {Cv}, radius {ft.rho_v:.4f}) cannot be filleted to the "
+                                 f"tip circle R = {self.r_tip:.4f} mm") from None
         th_b = _ang(kb_c)
         th_t = _ang(kt_c)
         th_mid = math.pi / 2 - math.pi / self.zc
@@ -208,8 +368,11 @@ class CSToothSpace:
         if ft.L > 0:
             right.append(Line((float(T[0]), float(T[1])), (float(V[0]), float(V[1]))))
             names.append("line")
-        right += [short_arc(Cv, ft.rho_v, V, kt_fl), short_arc(Ft, f, kt_fl, kt_c)]
-        names += ["convex", "tip_fillet"]
+        right.append(short_arc(Cv, ft.rho_v, V, kt_fl))
+        names.append("convex")
+        if self.tip_rule != "tangent":
+            right.append(short_arc(Ft, f, kt_fl, kt_c))
+            names.append("tip_fillet")
         if (th_t - th_mid) * self.r_tip > 1e-9:   # else: fully rounded tip, the fillet ends on the middle
             right.append(Arc((0.0, 0.0), self.r_tip, th_t, th_mid))
             names.append("tip")
@@ -217,6 +380,11 @@ class CSToothSpace:
         bottom = Arc((0.0, 0.0), self.r_bottom, math.pi - th_b, th_b)
         pieces = tuple(left) + (bottom,) + tuple(right)
         all_names = tuple("left_" + n for n in reversed(names)) + ("bottom",) + tuple("right_" + n for n in names)
+        short = [(n, p.length) for p, n in zip(pieces, all_names) if p.length < self.min_piece]
+        if short:
+            raise ValueError(f"the CS tooth space would have a piece shorter than {self.min_piece:.3g} mm "
+                             f"(MIN_PIECE_M = {MIN_PIECE_M:g} modules): "
+                             + ", ".join(f"{n} {ln:.3g} mm" for n, ln in short))
         return pieces, all_names
 
     # ------------------------------------------------------------ queries
@@ -256,6 +424,7 @@ class CSToothSpace:
         return {
             "method": self.method, "case_name": self.case_name, "zc": self.zc,
             "r_bottom_mm": self.r_bottom, "r_tip_mm": self.r_tip, "fillet_mm": self.fillet,
+            "tip_rule": self.tip_rule, "min_piece_mm": self.min_piece,
             "flank": {"xT": self.fit.xT, "yT": self.fit.yT, "alpha_rad": self.fit.alpha, "L_mm": self.fit.L,
                       "rho_concave_mm": self.fit.rho_c, "rho_convex_mm": self.fit.rho_v},
             "pieces": [pc(p, n) for p, n in zip(self.pieces, self.names)],
@@ -267,7 +436,8 @@ class CSToothSpace:
         ts = cls(fit=FlankFit(fl["xT"], fl["yT"], fl["alpha_rad"], fl["L_mm"], fl["rho_concave_mm"],
                               fl["rho_convex_mm"]),
                  zc=int(d["zc"]), r_bottom=d["r_bottom_mm"], r_tip=d["r_tip_mm"], fillet=d["fillet_mm"],
-                 method=d.get("method", ""), case_name=d.get("case_name", ""))
+                 method=d.get("method", ""), case_name=d.get("case_name", ""), tip_rule=d.get("tip_rule", ""),
+                 min_piece=float(d.get("min_piece_mm", 0.0)))
         stored = d.get("pieces")
         if stored is not None:  # the rebuilt chain must be the stored one
             mine = ts.to_json()["pieces"]

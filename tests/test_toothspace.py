@@ -130,3 +130,88 @@ def test_vectorised_tip_margins_equal_the_scalar_construction(fit):
     assert np.array_equal(fin, np.isfinite(b)) and fin.any() and (~fin).any()
     assert np.array_equal(a > 0, b > 0) and (a > 0).any()
     assert np.abs(a[fin] - b[fin]).max() < 1e-12
+
+
+# ---------------------------------------------------------------- tip rules, shortest piece, refusals
+def _check_chain(ts, case=CASE):
+    """G1, one pitch, every piece at least MIN_PIECE_M·m, tip clearance at least c_tip."""
+    from conjugate.toothspace import MIN_PIECE_M
+
+    gap, kink = ts.g1_defect()
+    assert gap < 1e-12 and kink < 1e-9, (ts.tip_rule, gap, kink)
+    a1 = math.atan2(ts.pieces[-1].p1[0], ts.pieces[-1].p1[1])
+    assert abs(a1 - math.pi / case.gear.zc) < 1e-9
+    assert min(p.length for p in ts.pieces) >= MIN_PIECE_M * case.gear.m
+    fl = DCAFlank.from_case(case)
+    assert ts.r_tip >= case.a + fl.y_root + case.cs_profile.c_tip - 1e-12
+
+
+def _rho_where(f, lo: float, hi: float) -> float:
+    """The convex radius in [lo, hi] where f(ρv) changes sign (bisection)."""
+    import dataclasses
+
+    flo = f(dataclasses.replace(FIT, rho_v=lo))
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if (f(dataclasses.replace(FIT, rho_v=mid)) > 0) == (flo > 0):
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def test_tip_rules_and_their_transitions_leave_no_short_piece():
+    """The four tip rules on dca160's gear as the convex radius grows: tangent (the convex circle stays
+    outside the c_tip circle, its innermost point inside the tooth: no tip fillet), fully rounded, c_tip;
+    and next to each transition, where the rule's fillet or tip arc would be shorter than
+    MIN_PIECE_M·m (the old construction left 1e-7…3e-17 mm pieces there), the raised tip circle: every
+    chain G1, one pitch, no piece below the limit."""
+    import dataclasses
+
+    from conjugate.toothspace import MIN_PIECE_M, innermost_point
+
+    fl = DCAFlank.from_case(CASE)
+    zc, f, mp = CASE.gear.zc, CASE.cs_profile.fillet, MIN_PIECE_M * CASE.gear.m
+    r_nom = CASE.a + fl.y_root + CASE.cs_profile.c_tip
+    for rv, rule in ((0.2, "tangent"), (0.3913, "fully_rounded"), (1.2, "c_tip")):
+        ts = CSToothSpace.from_case(CASE, dataclasses.replace(FIT, rho_v=rv))
+        assert ts.tip_rule == rule, (rv, ts.tip_rule)
+        _check_chain(ts)
+    ts = CSToothSpace.from_case(CASE, dataclasses.replace(FIT, rho_v=0.2))
+    assert "right_tip_fillet" not in ts.names and abs(ts.r_tip - np.hypot(*innermost_point(ts.fit))) < 1e-12
+    # tangent ↔ fully rounded: the innermost point on the tooth middle
+    mid = math.pi / 2 - math.pi / zc
+    rv_t = _rho_where(lambda ft: math.atan2(*innermost_point(ft)[::-1]) - mid, 0.2, 0.3)
+    # fully rounded ↔ c_tip: the fillet to the c_tip circle ends on the middle
+    rv_c = _rho_where(lambda ft: _tip_end_margin(ft, zc, r_nom, f), 0.8, 1.2)
+    seen = set()
+    for rv in (rv_t * (1 - 1e-7), rv_t * (1 + 1e-7), rv_c * (1 - 1e-7), rv_c * (1 + 1e-7)):
+        ts = CSToothSpace.from_case(CASE, dataclasses.replace(FIT, rho_v=rv))
+        _check_chain(ts)
+        seen.add(ts.tip_rule)
+    assert "raised" in seen, seen
+    assert all(p.length >= mp for p in ts.pieces)
+
+
+def test_tooth_space_refusals_name_the_key_and_a_value_that_works():
+    """"no CS tip circle fits" has three causes; each refusal names its [cs_profile] key, and the value
+    it suggests builds (it is rounded towards working): a fillet too large for the fitted radii, a c_tip
+    whose tip and bottom circles leave no tooth, an offset that thins the tooth away."""
+    import dataclasses
+
+    from casefile import CaseError
+
+    def with_cs(**kw):
+        return dataclasses.replace(CASE, cs_profile=dataclasses.replace(CASE.cs_profile, **kw))
+
+    for kw, key in (({"fillet": 0.38}, "fillet"), ({"fillet": 0.5}, "fillet"), ({"c_tip": 0.3}, "c_tip"),
+                    ({"offset": 0.2}, "offset")):
+        case = with_cs(**kw)
+        fit = FIT.offset(kw["offset"]) if "offset" in kw else FIT
+        with pytest.raises(CaseError) as e:
+            CSToothSpace.from_case(case, fit)
+        assert e.value.key == f"cs_profile.{key}", (kw, str(e.value))
+        v = float(str(e.value).rstrip(" mm").split()[-1])
+        assert v < kw[key]
+        ok = with_cs(**{**kw, key: v})
+        CSToothSpace.from_case(ok, FIT.offset(v) if key == "offset" else fit)   # the suggestion builds
