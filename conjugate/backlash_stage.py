@@ -9,6 +9,7 @@ kinematics (the true motion); the other three quarter-cycles are reported as a s
 """
 from __future__ import annotations
 
+import sys
 import time
 from pathlib import Path
 
@@ -67,7 +68,27 @@ def join_events(case, ts: CSToothSpace, zones) -> list[dict]:
     return out
 
 
-def plots(case, maps: dict, zones, root: Path) -> None:
+def colour_range(bm, zones) -> tuple[float, float]:
+    """The backlash map's colour range (µm): from the smallest backlash of the map (interference, < 0)
+    to the largest of the engaged pairs (φ1 in a conjugate zone, either side of either major axis);
+    the teeth out of engagement are far larger and shown above the range. 0 stays the centre: with no
+    interference the range starts at −1/10 of its top."""
+    b = bm.backlash_um
+    eng = np.zeros(b.shape, bool)
+    for ax in (0, 1):
+        for sd in (1, -1):
+            eng |= engaged_mask(bm.phi1_deg, zones, sd, ax)
+    hi = float(b[eng].max()) if eng.any() else float(np.percentile(b, 5))
+    lo = min(float(b.min()), 0.0)
+    hi = max(hi, 1e-6 * max(1.0, abs(lo)))
+    if lo >= 0.0:
+        lo = -0.1 * hi
+    return lo, hi
+
+
+def map_figure(case, maps: dict, zones):
+    """The backlash map of each design (tooth × WG angle), its colour range from its own data
+    (:func:`colour_range`)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -78,16 +99,26 @@ def plots(case, maps: dict, zones, root: Path) -> None:
     cmap = plt.get_cmap("RdYlBu").copy()
     cmap.set_over("0.85")
     for ax, (method, bm) in zip(axs[:, 0], maps.items()):
+        lo, hi = colour_range(bm, zones)
         im = ax.pcolormesh(bm.phi2_deg, bm.k, bm.backlash_um, shading="nearest", cmap=cmap,
-                           norm=TwoSlopeNorm(vmin=-0.6, vcenter=0.0, vmax=1.0))
+                           norm=TwoSlopeNorm(vmin=lo, vcenter=0.0, vmax=hi))
         if (bm.backlash_um < -itol).any():
             ax.contour(bm.phi2_deg, bm.k, bm.backlash_um, levels=[-itol], colors="k", linewidths=0.6)
         ax.set_xlabel("wave-generator angle φ2 (deg)")
         ax.set_ylabel("FS tooth index k")
         ax.set_title(f"{case.name}, {method} CS design under the precise kinematics: no-load backlash "
-                     f"(grey > 1 µm; black contour: interference deeper than {itol:g} µm)", fontsize=9)
-        fig.colorbar(im, ax=ax, label="backlash (µm, < 0 interference)", extend="both")
-    save_figure(fig, root / "backlash_map.png")
+                     f"(grey > {hi:.3g} µm, the engaged pairs' largest; black contour: interference deeper "
+                     f"than {itol:g} µm)", fontsize=9)
+        fig.colorbar(im, ax=ax, label="backlash (µm, < 0 interference)", extend="max")
+    return fig
+
+
+def plots(case, maps: dict, zones, root: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    save_figure(map_figure(case, maps, zones), root / "backlash_map.png")
     fig, ax = plt.subplots(figsize=(8, 5))
     for method, bm in maps.items():
         b = bm.backlash_um[engaged_mask(bm.phi1_deg, zones, 1, 0)]
@@ -103,6 +134,12 @@ def main(argv: list[str] | None = None) -> int:
     args = stage_parser("python -m conjugate.backlash_stage", __doc__.splitlines()[0]).parse_args(argv)
     case = case_or_exit(args.case)
     root = Path(args.out) / case.name
+    missing = [m for m in case.conjugate.methods if not (root / m / "cs_profile.json").is_file()]
+    if missing:
+        print(f"error: {case.name}: no CS profile of {', '.join(missing)} in {root} (run the profile stage first: "
+              f"make profile case={case.name}, or python -m conjugate.cs_profile {args.case} --out {args.out})",
+              file=sys.stderr)
+        return 2
     zones = precise_zones(case)
     maps = {}
     for method in case.conjugate.methods:

@@ -25,8 +25,8 @@ import numpy as np
 from casefile.cli import case_or_exit, stage_parser
 from casefile.output import provenance, save_figure, write_csv, write_json
 
-from .arcfit import FitResult, fit_flank
-from .toothspace import CSToothSpace
+from .arcfit import FitResult, clearance_shift, fit_flank
+from .toothspace import TIP_RULES, CSToothSpace
 
 __all__ = ["CSToothSpace", "load_conjugate_points", "build_profile", "main"]
 
@@ -85,13 +85,20 @@ def corner_trace(case, method: str, n: int = 9001) -> np.ndarray:
     return rotate(mo.beta, fl.point(np.zeros(n))) + mo.p
 
 
-def _near_flank(tr: np.ndarray, q: np.ndarray, band_mm: float) -> np.ndarray:
-    y_lo, y_hi = q[:, 1].min() - 0.1, q[:, 1].max()
+BAND_M = 0.063       # keep-out points: within this many modules of the conjugate points in x2 (0.02 mm on dca160)
+BELOW_M = 0.315      # ... and from this many modules below the lowest conjugate point to the highest one in y2
+
+
+def near_flank(tr: np.ndarray, q: np.ndarray, m: float) -> np.ndarray:
+    """The points of a path tr (n, 2) near the flank points q (ordered bottom → tip, S2, mm): y2 from
+    BELOW_M·m below the lowest point of q to its highest, x2 within BAND_M·m of q's x2 at that y2 (the
+    rest is far from the fitted arcs and cannot be cut); ``m`` the module (mm)."""
+    y_lo, y_hi = q[:, 1].min() - BELOW_M * m, q[:, 1].max()
     tr = tr[(tr[:, 1] >= y_lo) & (tr[:, 1] <= y_hi)]
     if len(tr) == 0:
         return tr
     xi = np.interp(tr[:, 1], q[::-1, 1], q[::-1, 0])
-    return tr[np.abs(tr[:, 0] - xi) < band_mm]
+    return tr[np.abs(tr[:, 0] - xi) < BAND_M * m]
 
 
 def fit_input(res) -> tuple[np.ndarray, list]:
@@ -105,36 +112,61 @@ def fit_input(res) -> tuple[np.ndarray, list]:
     return split_edge_points(q[order], seg[order], np.degrees(p["phi1"])[order])
 
 
-def keep_out_points(case, method: str, q: np.ndarray, band_mm: float = 0.02) -> np.ndarray:
-    """Tip-corner trace points near the flank: within ``band_mm`` of the conjugate points' y2 range
-    and no further than ``band_mm`` in x2 from the nearest conjugate point's x2 (the rest is far
-    from the fitted arcs and cannot be cut)."""
-    return _near_flank(corner_trace(case, method), q, band_mm)
+def keep_out_points(case, method: str, q: np.ndarray) -> np.ndarray:
+    """Tip-corner trace points near the flank (:func:`near_flank`)."""
+    return near_flank(corner_trace(case, method), q, case.gear.m)
 
 
 def build_profile(case, method: str, q: np.ndarray, edge: list | None = None) -> tuple[FitResult, CSToothSpace]:
     """Fit the flank to points q and build the tooth space (pure; no I/O).
 
-    In "clearance" mode the fit also keeps clear of the method's FS tip-corner trace and of the
-    edge paths ``edge`` (the tip round's and root fillet's envelope points, :func:`split_edge_points`,
-    near the flank as the trace); for a rounded FS tooth the constraint holds continuously along
-    every path (``arcfit.fit_flank(continuous=True)``).
+    The fit keeps clear of the method's FS tip-corner trace and of the edge paths ``edge`` (the tip
+    round's and root fillet's envelope points, :func:`split_edge_points`), near the flank
+    (:func:`near_flank`); for a rounded FS tooth the clearance holds continuously along every path
+    (``arcfit.fit_flank(continuous=True)``). "clearance": the constrained least-squares fit;
+    "lsq": the plain least-squares shape moved along its normal into the CS material by its deepest
+    cut of those points and paths (``arcfit.clearance_shift``, recorded as ``clearance_shift_mm``), so
+    that neither design interferes without a hand-set offset. A line shorter than
+    ``toothspace.MIN_PIECE_M``·m is refitted away (arcs joined directly).
     """
-    from .dca import DCAFlank
+    import dataclasses
 
-    ko = None
-    if case.cs_profile.fit == "clearance":
-        ko = keep_out_points(case, method, q)
-        if edge:
-            ko = [ko] + [e for e in (_near_flank(p, q, 0.02) for p in edge) if len(e)]
+    from .dca import DCAFlank
+    from .toothspace import MIN_PIECE_M
+
+    m = case.gear.m
+    ko = [keep_out_points(case, method, q)] + [e for e in (near_flank(p, q, m) for p in (edge or [])) if len(e)]
     rounded = DCAFlank.from_case(case).rounded
-    fr = fit_flank(q, case.cs_profile.fit, keep_out=ko, continuous=rounded)
+    mode = case.cs_profile.fit
+    try:
+        fr = fit_flank(q, mode, keep_out=ko if mode == "clearance" else None, continuous=rounded,
+                       min_line=MIN_PIECE_M * m)
+    except ValueError as exc:
+        raise fit_refusal(case, method, len(q), str(exc)) from None
+    if mode == "lsq":
+        shift = clearance_shift(fr.fit, q, ko, continuous=rounded)
+        fr = dataclasses.replace(fr, fit=fr.fit.offset(shift), deviation_um=fr.deviation_um + shift * 1e3,
+                                 optimizer={"clearance_shift_mm": shift})   # recorded as fit.clearance_shift_mm
     delta = case.cs_profile.offset
     if delta > 0:   # tolerance study: the fitted flank moved into the CS material by delta (added backlash)
-        import dataclasses
-
         fr = dataclasses.replace(fr, fit=fr.fit.offset(delta), deviation_um=fr.deviation_um + delta * 1e3)
     return fr, CSToothSpace.from_case(case, fr.fit, method)
+
+
+def fit_refusal(case, method: str, n_points: int, reason: str):
+    """The :class:`casefile.CaseError` of a CS fit that fails: the key to change and how."""
+    from casefile import CaseError
+
+    from .arcfit import MIN_POINTS
+
+    mode = case.cs_profile.fit
+    if n_points < MIN_POINTS or "do not change curvature" in reason:
+        return CaseError("gear.w0_star", case.gear.w0_star, f"the conjugate zones of this gear give the {method} "
+                         f"design {n_points} CS points, which a concave arc, a line and a convex arc cannot fit "
+                         f"({reason}): change the deformation (gear.w0_star) or the FS tooth ([dca])")
+    other = "lsq" if mode == "clearance" else "clearance"
+    return CaseError("cs_profile.fit", mode, f"the {method} design's CS fit failed ({reason}); try "
+                     f"cs_profile.fit = '{other}'")
 
 
 def fillet_margins(ts: CSToothSpace, q: np.ndarray) -> dict:
@@ -176,6 +208,7 @@ def profile_record(case, method: str, q: np.ndarray, fr: FitResult, ts: CSToothS
             "iterations": fr.iterations,
             **({"optimizer": fr.optimizer} if fr.optimizer is not None else {}),
             **({"offset_mm": case.cs_profile.offset} if case.cs_profile.offset > 0 else {}),
+            **({"clearance_shift_mm": fr.optimizer["clearance_shift_mm"]} if fr.mode == "lsq" else {}),
         },
         "lsq_fit": {"rho_concave_mm": fr.lsq.rho_c, "rho_convex_mm": fr.lsq.rho_v,
                     "deviation_max_um": float(np.abs(fr.lsq_deviation_um).max()),
@@ -186,8 +219,7 @@ def profile_record(case, method: str, q: np.ndarray, fr: FitResult, ts: CSToothS
         "clearance": {"c_tip_mm": case.cs_profile.c_tip,
                       "bottom_clearance_mm": ts.r_bottom - (a + fl.y_tip),
                       "tip_clearance_mm": ts.r_tip - (a + fl.y_root),
-                      "tip_rule": "c_tip" if abs(ts.r_tip - (a + fl.y_root + case.cs_profile.c_tip)) < 1e-12
-                      else "fully rounded CS tip (convex arc does not reach the c_tip circle inside the tooth)",
+                      "tip_rule": ts.tip_rule, "tip_rule_text": TIP_RULES[ts.tip_rule],
                       **fillet_margins(ts, q)},
         "g1_defect": dict(zip(("gap_mm", "kink_rad"), ts.g1_defect())),
         "seconds": seconds,
@@ -195,23 +227,31 @@ def profile_record(case, method: str, q: np.ndarray, fr: FitResult, ts: CSToothS
 
 
 def compare_plot(case, data: dict, path: Path) -> None:
+    """Write :func:`compare_figure` to ``path`` (PNG)."""
+    save_figure(compare_figure(case, data), path)
+
+
+def compare_figure(case, data: dict):
+    """Both designs' tooth spaces with their conjugate points (left), and the right flank with every
+    conjugate point shown at its foot on the fitted chain plus ``mag`` times its deviation (right);
+    each panel framed on what it shows (its curves and points, 4 % padding)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(1, 2, figsize=(13, 6.5))
     mag = 500.0
+    m = case.gear.m                 # sampling follows the gear
+    shown_all = []
     for (method, (q, fr, ts)), col in zip(data.items(), ("C0", "C3")):
-        s = ts.sample(0.001)
+        s = ts.sample(0.003 * m)
         ax[0].plot(s["x2"], s["y2"], color=col, lw=1, label=f"{method}: CS tooth space")
         ax[0].plot(q[:, 0], q[:, 1], ".", color=col, ms=1.5, label=f"{method}: conjugate points")
         ft = fr.fit
         # deviation magnified along the fitted normal: point shown at foot + mag·deviation
         dev = fr.deviation_um * 1e-3
-        sm = ts.sample(0.0005)
+        sm = ts.sample(0.0015 * m)
         xy = np.column_stack([sm["x2"], sm["y2"]])
-        right = xy[:, 0] > 0
-        ax[1].plot(xy[right, 0], xy[right, 1], color=col, lw=0.8)
         # approximate normal at each point from the chain's own geometry
         t = (q - ft.T) @ ft.d
         nrm = np.where((t < 0)[:, None], (ft.Cc - q) / np.linalg.norm(ft.Cc - q, axis=1)[:, None],
@@ -219,18 +259,24 @@ def compare_plot(case, data: dict, path: Path) -> None:
                                 ft.n[None]))
         foot = q - dev[:, None] * nrm
         shown = foot + mag * dev[:, None] * nrm
+        right = xy[:, 0] > 0      # the right half of the tooth space: bottom middle → tip middle
+        ax[1].plot(xy[right, 0], xy[right, 1], color=col, lw=0.8)
         ax[1].plot(shown[:, 0], shown[:, 1], ".", color=col, ms=2,
                    label=f"{method}: points, deviation ×{mag:.0f} (max {fr.max_um:.3f} µm)")
+        shown_all += [shown, xy[right]]
+    pts = np.concatenate(shown_all)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    pad = 0.04 * float(max(hi - lo))
+    ax[1].set_xlim(lo[0] - pad, hi[0] + pad)
+    ax[1].set_ylim(lo[1] - pad, hi[1] + pad)
     for a in ax:
-        a.set_aspect("equal")
+        a.set_aspect("equal", adjustable="box")
         a.set_xlabel("x2 (mm)")
         a.set_ylabel("y2 (mm)")
-        a.legend(fontsize=7)
+        a.legend(fontsize=7, loc="best")
     ax[0].set_title(f"{case.name}: CS tooth space (S2)")
     ax[1].set_title("right flank; conjugate-point deviation magnified")
-    ax[1].set_xlim(0.15, 0.55)
-    ax[1].set_ylim(25.45, 26.05)
-    save_figure(fig, path)
+    return fig
 
 
 def main(argv: list[str] | None = None) -> int:

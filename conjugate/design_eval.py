@@ -232,19 +232,16 @@ def fast_fit(case, kin, flank, q: np.ndarray, edge: np.ndarray | None = None):
     points: the FS tip-corner trace near the conjugate points), by :func:`clearance_fit`."""
     if case.cs_profile.fit != "clearance":
         return fit_flank(q, case.cs_profile.fit)
+    from .cs_profile import near_flank
     from .kinematics import rotate
 
     n = 9001   # as cs_profile.corner_trace / keep_out_points
     x = np.radians(np.linspace(0.0, 90.0, n))
     mo = kin(x)
     tr = rotate(mo.beta, flank.point(np.zeros(n))) + mo.p
-    y_lo, y_hi = q[:, 1].min() - 0.1, q[:, 1].max()
-    tr = tr[(tr[:, 1] >= y_lo) & (tr[:, 1] <= y_hi)]
     if edge is not None and len(edge):   # a rounded tooth: its edge envelopes are keep-out points too
-        tr = np.vstack([tr, edge[(edge[:, 1] >= y_lo) & (edge[:, 1] <= y_hi)]])
-    if len(tr):
-        xi = np.interp(tr[:, 1], q[::-1, 1], q[::-1, 0])
-        tr = tr[np.abs(tr[:, 0] - xi) < 0.02]
+        tr = np.vstack([tr, edge])
+    tr = near_flank(tr, q, case.gear.m)
     return clearance_fit_gn(q, tr)
 
 
