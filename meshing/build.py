@@ -146,11 +146,12 @@ def mesh_design(case: Case, tooth_space, out_dir: str | Path, method: str = "", 
         assembly_png(mesh, out_dir / "assembly.png", f"{case.name} {method}: FS, CS and cam meshes "
                      f"({sizes.level})")
         beta, p = assembly_poses(case, fs.zf)
-        outline = sample_chain(tuple(fs.outline_s1()), 0.005)
+        outline = sample_chain(tuple(fs.outline_s1()), 0.0157 * case.gear.m)
         c, s = math.cos(beta[0]), math.sin(beta[0])
         ass = np.stack([c * outline[:, 0] + s * outline[:, 1], -s * outline[:, 0] + c * outline[:, 1]], -1) + p[0]
-        y0 = fs.r_bore - 0.1
-        closeup_png(mesh, out_dir / "closeup.png", (-1.3, 1.3, y0, cs.radii()[1] + 0.6), ass,
+        m = case.gear.m               # the frame follows the gear: ±4.1·m about the axis (±1.3 mm on dca160)
+        y0 = fs.r_bore - 0.315 * m
+        closeup_png(mesh, out_dir / "closeup.png", (-4.094 * m, 4.094 * m, y0, cs.radii()[1] + 1.89 * m), ass,
                     f"{case.name} {method}: FS tooth 0 / CS tooth space 0 on the major axis (as meshed)")
     t4 = time.perf_counter()
     summary["assembly_overlap"] = overlap

@@ -118,6 +118,41 @@ def closest_on_chain(pieces, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return best, dist
 
 
+def tangent_at_foot(pc: Piece, foot: np.ndarray) -> np.ndarray:
+    """Unit tangent of the piece, in its running direction, at points ``foot`` (..., 2) on it."""
+    foot = np.asarray(foot, dtype=float)
+    if isinstance(pc, Line):
+        d = np.subtract(pc.p1, pc.p0)
+        return np.broadcast_to(d / np.linalg.norm(d), foot.shape)
+    v = foot - np.asarray(pc.center)
+    th = np.arctan2(v[..., 1], v[..., 0])
+    sg = math.copysign(1.0, pc.theta1 - pc.theta0)
+    return sg * np.stack([-np.sin(th), np.cos(th)], -1)
+
+
+def signed_distance_to_chain(pieces, xy: np.ndarray, free: str = "right") -> tuple[np.ndarray, np.ndarray]:
+    """The nearest point of a G1 chain to each point (..., 2) and the signed distance (mm): > 0 on the
+    chain's ``free`` side ("right" or "left" of its running direction), < 0 on the other, 0 on it.
+
+    The sign is the side of the point against the tangent at its foot, so a point on the chain is
+    exactly 0 (no parity rule, no polygon), and the value is exact wherever the foot is unique. Valid
+    for points whose nearest point is not an end of the chain (the chain's direction is continuous
+    at its inner vertices: a G1 chain)."""
+    xy = np.asarray(xy, dtype=float)
+    best, dist = np.zeros_like(xy), np.full(xy.shape[:-1], np.inf)
+    tan = np.zeros_like(xy)
+    for pc in pieces:
+        q = closest_on_piece(pc, xy)
+        d = np.linalg.norm(xy - q, axis=-1)
+        better = d < dist
+        best, dist = np.where(better[..., None], q, best), np.where(better, d, dist)
+        tan = np.where(better[..., None], tangent_at_foot(pc, q), tan)
+    v = xy - best
+    cross = tan[..., 0] * v[..., 1] - tan[..., 1] * v[..., 0]        # > 0: the point is left of the tangent
+    sign = np.where(cross > 0, 1.0, -1.0) * (1.0 if free == "left" else -1.0)
+    return best, np.where(dist > 0, sign * dist, 0.0)
+
+
 def distance_to_chain(pieces, xy: np.ndarray) -> np.ndarray:
     """Distance from points to the nearest piece of a chain (mm)."""
     xy = np.asarray(xy, dtype=float)

@@ -26,9 +26,28 @@ from casefile import Case, CaseError
 from conjugate.curves import Arc, Line, sample_chain
 from conjugate.plane import rot
 
+from conjugate.toothspace import MIN_PIECE_M
+
 from .chain import Labelled, end, polar_angle, rotate_piece, signed_area, start
 
 CS_GROUPS = ("cs_tips", "cs_fillets", "cs_flanks", "cs_bottoms")
+OUTER_PITCH_RATIO = 1.25   # default CS outer radius, in pitch radii r_p = m·zf/2 (at least the tooth-space
+                           # bottom + 4·t, the rule of CSRing.check)
+
+
+def default_outer_radius(case: Case) -> float:
+    """The CS outer radius that follows the gear (mm): OUTER_PITCH_RATIO·r_p, or the tooth-space bottom
+    radius a + y_tip + c_tip plus 4·t if that is larger (``mesh.cs_outer_radius`` = 0 asks for it)."""
+    from conjugate.dca import DCAFlank
+
+    r_bottom = case.neutral.major_radius + DCAFlank.from_case(case).y_tip + case.cs_profile.c_tip
+    return max(OUTER_PITCH_RATIO * case.gear.r_p, r_bottom + 4.0 * case.gear.t)
+
+
+def outer_radius(case: Case) -> float:
+    """``mesh.cs_outer_radius``, or :func:`default_outer_radius` when it is 0 (mm)."""
+    r = case.mesh.cs_outer_radius
+    return r if r > 0 else default_outer_radius(case)
 MAX_CORNER = math.radians(30.0)   # largest direction change accepted where two pieces meet
 
 
@@ -59,7 +78,8 @@ def _group_of_label(label: str) -> str:
 
 def classify(pieces, fillet: float | None) -> list[str]:
     """Physical group of each piece of one tooth-space chain (see the module docstring)."""
-    radii = np.concatenate([np.hypot(*np.asarray(sample_chain((p,), 0.05)).T) for p in pieces])
+    ds = 0.05 * max(p.length for p in pieces)
+    radii = np.concatenate([np.hypot(*np.asarray(sample_chain((p,), ds)).T) for p in pieces])
     r_mid = 0.5 * (radii.min() + radii.max())
     groups = []
     for p in pieces:
@@ -87,6 +107,7 @@ class CSRing:
     groups: tuple          # physical group per piece
     outer_radius: float
     names: tuple = ()      # a name per piece (the tooth space's, or piece<i>)
+    module: float = 0.3175  # the gear's module m (mm): the checks' sampling follows it
 
     @classmethod
     def from_tooth_space(cls, tooth_space, case: Case, source: str = "") -> "CSRing":
@@ -99,11 +120,16 @@ class CSRing:
         zc = case.gear.zc
         if not pieces:
             raise ValueError("CS tooth space has no pieces")
+        shortest = MIN_PIECE_M * case.gear.m
         for i, p in enumerate(pieces):
             if not isinstance(p, (Line, Arc)):
                 raise ValueError(f"CS tooth-space piece {i} is {type(p).__name__}, not Line/Arc")
-            if p.length <= 1e-9:
-                raise ValueError(f"CS tooth-space piece {i} has zero length ({p.length:.3e} mm)")
+            if p.length < shortest:
+                name = f" ({labels[i]})" if labels and i < len(labels) else ""
+                raise ValueError(f"CS tooth-space piece {i}{name} is {p.length:.3e} mm long, shorter than "
+                                 f"{MIN_PIECE_M:g}·m = {shortest:.3e} mm (conjugate.toothspace.MIN_PIECE_M): gmsh "
+                                 "would mesh it with degenerate triangles; rerun the profile stage, which never "
+                                 "builds such a piece")
             if isinstance(p, Arc) and abs(p.theta1 - p.theta0) >= math.pi:
                 raise ValueError(f"CS tooth-space piece {i}: arcs must turn less than 180°")
         a0, a1 = float(polar_angle(start(pieces[0]))), float(polar_angle(end(pieces[-1])))
@@ -145,13 +171,21 @@ class CSRing:
                     groups[i] = "cs_tips"
             groups = tuple(groups)
         names = tuple(str(x) for x in labels) if labels else tuple(f"piece{i}" for i in range(len(pieces)))
-        ring = cls(zc=zc, pieces=pieces, groups=groups, outer_radius=case.mesh.cs_outer_radius, names=names)
+        ring = cls(zc=zc, pieces=pieces, groups=groups, outer_radius=outer_radius(case), names=names,
+                   module=case.gear.m)
         ring.check(case, source)
         return ring
 
     # ------------------------------------------------------------ checks
+    def _ds(self) -> float:
+        """Sampling step of the checks (mm): 2 µm at ``sizes.CALIBRATION_MODULE`` (dca160), in proportion
+        to the module (the chain's length scales with it)."""
+        from .sizes import CALIBRATION_MODULE
+
+        return 0.002 * self.module / CALIBRATION_MODULE
+
     def radii(self) -> tuple[float, float]:
-        pts = sample_chain(self.pieces, 0.002)
+        pts = sample_chain(self.pieces, self._ds())
         r = np.hypot(pts[:, 0], pts[:, 1])
         return float(r.min()), float(r.max())
 
@@ -163,8 +197,10 @@ class CSRing:
         need = r_out + 4 * case.gear.t
         if self.outer_radius < need:
             raise CaseError("mesh.cs_outer_radius", self.outer_radius, "must exceed the CS tooth-space "
-                            f"bottom radius {r_out:.4f} mm by at least 4·t (>= {need:.4f} mm)", source)
-        pitch = sample_chain(self.pieces, 0.002)[:-1]
+                            f"bottom radius {r_out:.4f} mm by at least 4·t: use >= {math.ceil(need * 1e4) / 1e4:.4f} "
+                            f"mm (the radius that follows this gear is {default_outer_radius(case):.4f} mm: "
+                            f"1.25·r_p or the bottom + 4·t)", source)
+        pitch = sample_chain(self.pieces, self._ds())[:-1]
         ring = np.concatenate([rot(2 * math.pi * k / self.zc, pitch) for k in range(self.zc)])
         if not shapely.LinearRing(ring).is_simple:
             raise ValueError("the CS tooth spaces overlap or the tooth-space chain crosses itself "

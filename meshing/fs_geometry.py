@@ -193,7 +193,7 @@ def fs_tooth(case: Case, source: str = "") -> FSTooth:
         raise CaseError("dca.root_fillet", rf, "the root fillet does not fit: fillets of adjacent teeth "
                         f"overlap (this one reaches the root circle at {math.degrees(root_half):.4f}°, "
                         f"beyond half the pitch {math.degrees(half_pitch):.4f}°); the largest root "
-                        f"fillet that fits this tooth is {max_root_fillet(case):.4f} mm", source)
+                        f"fillet that fits this tooth is {_floor4(max_root_fillet(case))} mm", source)
     return FSTooth(zf=zf, r_m=r_m, r_bore=r_bore, r_root=r_root, r_tip=r_tip, fillet=rf, convex=convex,
                    line=line, concave=concave, root_fillet=fillet, tip_half_angle=tip_half,
                    root_half_angle=root_half, tip_round=round_arc)
@@ -226,6 +226,11 @@ def _tip_round(ca: np.ndarray, fl: DCAFlank, r_tip: float, rt: float, T: np.ndar
         raise CaseError(key, rt, "the tip rounds of the two flanks overlap: the tip circle keeps no flat "
                         f"(tangent point at polar angle {math.degrees(tip_half):.4f}°)", source)
     return th_a, tip_half, arc_between(c, rt, Tt, Ta)
+
+
+def _floor4(x: float) -> str:
+    """x (mm) rounded down to 4 decimals, as text: a suggested largest value is accepted itself."""
+    return f"{math.floor(x * 1e4) / 1e4:.4f}"
 
 
 def max_root_fillet(case: Case) -> float:

@@ -5,24 +5,30 @@ undeformed angle φ = 2πk/zf is rolled onto the neutral curve, s(φ1) = r_m·φ
 is p = r(φ1)·(sin φ1, cos φ1) and its axis turned by β = φ1 + μ, μ = −atan(ṙ/r)
 (``spec/conjugate.md``). A tooth point r1 (S1) sits at R(β)·r1 + p in S2.
 
-The FS outline of every tooth (flanks, tip, fillets, sampled every 2 µm, exact points) is
+The FS outline of every tooth (flanks, tip, fillets, sampled every 2 µm on dca160, in proportion to the module elsewhere, exact points) is
 mapped so, folded into its CS tooth space, and its depth inside the CS material measured:
-the distance to the exact tooth-space chain (analytic per piece), counted where the point
-is not in the tooth-space air region. A depth above ``mesh.interference_tol_um`` is an error.
+the signed distance to the exact tooth-space chain and its two neighbours (analytic per piece, the
+side from the tangent at the nearest point), so a point on the CS outline — an FS tip on a
+half-pitch line included — has depth 0. A depth above ``mesh.interference_tol_um`` is an error.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import math
+
 import numpy as np
-import shapely
 
 from casefile import Case
 from conjugate.curves import sample_chain
 
-from .chain import distance_to_chain, polar_angle
+from .chain import polar_angle, rotate_piece, signed_distance_to_chain
 from .cs_geometry import CSRing
 from .fs_geometry import FSTooth
+from .sizes import CALIBRATION_MODULE
+
+
+SAMPLE_MM = 0.002     # FS outline sampling of the assembly check (mm at CALIBRATION_MODULE; follows the module)
 
 
 class InterferenceError(ValueError):
@@ -67,25 +73,44 @@ def assembled(case: Case, zf: int, pts1: np.ndarray) -> np.ndarray:
     return np.stack([c * pts1[:, 0] + s * pts1[:, 1], -s * pts1[:, 0] + c * pts1[:, 1]], -1) + p[:, None, :]
 
 
-def fold(g: np.ndarray, cs: CSRing) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def fold(g: np.ndarray, cs: CSRing) -> tuple[np.ndarray, np.ndarray]:
     """Global points (..., 2) turned into the frame of their nearest CS tooth space: (j, local
-    points, in_air), j the tooth-space index (unreduced) and in_air whether the point lies in that
-    tooth space's air region (between the tooth-space chain and the centre)."""
+    points), j the tooth-space index (unreduced; a point on a half-pitch line goes to either side)."""
     pitch = 2 * np.pi / cs.zc
     j = np.rint(polar_angle(g) / pitch).astype(int)
     cth, sth = np.cos(-j * pitch), np.sin(-j * pitch)
     loc = np.stack([cth * g[..., 0] + sth * g[..., 1], -sth * g[..., 0] + cth * g[..., 1]], -1)
-    air = shapely.Polygon(np.vstack([[0.0, 0.0], sample_chain(cs.pieces, 0.001)]))
-    return j, loc, shapely.contains_xy(air, loc[..., 0], loc[..., 1])
+    return j, loc
 
 
-def overlap(case: Case, fs: FSTooth, cs: CSRing, ds: float = 0.002) -> Overlap:
-    """Deepest penetration of the assembled FS outline into the CS material (mm)."""
-    g = assembled(case, fs.zf, sample_chain(tuple(fs.outline_s1()), ds))
-    j, loc, in_air = fold(g, cs)
+def three_pitches(cs: CSRing) -> tuple:
+    """The tooth-space chain with its two neighbours (spaces −1, 0, +1, in increasing polar angle): a
+    point of space 0's sector may be nearest to a neighbour's piece across the half-pitch line."""
+    pitch = 2 * math.pi / cs.zc
+    return (tuple(rotate_piece(p, -pitch) for p in cs.pieces) + tuple(cs.pieces)
+            + tuple(rotate_piece(p, pitch) for p in cs.pieces))
+
+
+def cs_depth(g: np.ndarray, cs: CSRing) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Depth of global points (..., 2) inside the CS material (mm; > 0 inside, < 0 in a tooth space's
+    air, 0 on the outline), from the exact signed distance to the tooth-space chain and its neighbours
+    (:func:`meshing.chain.signed_distance_to_chain`: exact on the boundary, no point-in-polygon parity).
+    Returns (j, local points, nearest outline points in space j's frame, depth). Points beyond the
+    outer circle count as outside the CS (negative)."""
+    j, loc = fold(g, cs)
+    near, sd = signed_distance_to_chain(three_pitches(cs), loc, free="right")
+    depth = -sd
     r = np.hypot(loc[..., 0], loc[..., 1])
-    d = distance_to_chain(cs.pieces, loc)
-    depth = np.where(in_air | (r > cs.outer_radius), -d, d)
+    return j, loc, near, np.where(r > cs.outer_radius, -np.abs(depth), depth)
+
+
+def overlap(case: Case, fs: FSTooth, cs: CSRing, ds: float | None = None) -> Overlap:
+    """Deepest penetration of the assembled FS outline into the CS material (mm); the outline sampled
+    every ``ds`` mm (default SAMPLE_MM·m/CALIBRATION_MODULE, 2 µm on dca160: exact points, the depth
+    between them is the chord's, below (ds/2)²/(2ρ))."""
+    ds = SAMPLE_MM * case.gear.m / CALIBRATION_MODULE if ds is None else ds
+    g = assembled(case, fs.zf, sample_chain(tuple(fs.outline_s1()), ds))
+    j, _, _, depth = cs_depth(g, cs)
     k, i = np.unravel_index(int(np.argmax(depth)), depth.shape)
     return Overlap(float(depth[k, i]), int(k), int(j[k, i] % cs.zc), (float(g[k, i, 0]), float(g[k, i, 1])))
 

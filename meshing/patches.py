@@ -20,11 +20,10 @@ import numpy as np
 
 from casefile import Case
 
-from .chain import closest_on_chain
 from .cs_geometry import CSRing
 from .fs_geometry import FSTooth
-from .interference import assembled, fold
-from .sizes import MeshSizes
+from .interference import assembled, cs_depth
+from .sizes import CALIBRATION_MODULE, MeshSizes
 
 
 def tip_points_s1(fs: FSTooth) -> np.ndarray:
@@ -44,12 +43,11 @@ def _nearest_cs(case: Case, fs: FSTooth, cs: CSRing, q: np.ndarray) -> tuple[np.
     c, s = np.cos(ang)[:, None], np.sin(ang)[:, None]
     p = q + [0.0, fs.r_m]
     ref = np.stack([c * p[:, 0] + s * p[:, 1], -s * p[:, 0] + c * p[:, 1]], -1)     # rot(2πk/zf, p)
-    j, loc, in_air = fold(assembled(case, fs.zf, q), cs)
-    near, d = closest_on_chain(cs.pieces, loc)
+    j, _, near, depth = cs_depth(assembled(case, fs.zf, q), cs)
     a = -j * (2 * np.pi / cs.zc)                         # back from the tooth-space frame
     ca, sa = np.cos(a), np.sin(a)
     on_cs = np.stack([ca * near[..., 0] - sa * near[..., 1], sa * near[..., 0] + ca * near[..., 1]], -1)
-    return ref, on_cs, np.where(in_air, -d, d)
+    return ref, on_cs, depth
 
 
 def tip_gaps(case: Case, fs: FSTooth, cs: CSRing) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -59,15 +57,17 @@ def tip_gaps(case: Case, fs: FSTooth, cs: CSRing) -> tuple[np.ndarray, np.ndarra
     return _nearest_cs(case, fs, cs, tip_points_s1(fs))
 
 
-def flank_gaps(case: Case, fs: FSTooth, cs: CSRing, ds: float = 5e-4) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def flank_gaps(case: Case, fs: FSTooth, cs: CSRing, ds: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per FS tooth and side, the point of its flank (tip round, convex arc, line, concave arc)
     closest to the CS at assembly — where a flank that is not touching at its tip closes first
     under load: its reference position and the CS point nearest to it (zf, 2, 2), and the signed
-    distance (zf, 2) as :func:`tip_gaps`. Flanks sampled every ``ds`` (mm); the clearance of
-    conjugate flanks varies slowly along them (≈ s²/2R with R of mm), so the sampling moves the
-    point by ≤ ds/2 and its gap by ≪ 1 nm."""
+    distance (zf, 2) as :func:`tip_gaps`. Flanks sampled every ``ds`` (mm; default 0.5 µm on dca160,
+    in proportion to the module: ``sizes.CALIBRATION_MODULE``); the clearance of conjugate flanks
+    varies slowly along them (≈ s²/2R with R of mm), so the sampling moves the point by ≤ ds/2 and its
+    gap by ≪ 1 nm."""
     from conjugate.curves import sample_chain
 
+    ds = 5e-4 * case.gear.m / CALIBRATION_MODULE if ds is None else ds
     right = sample_chain(tuple(fs.right()[:-1]), ds) - [0.0, fs.r_m]       # tip end first, no fillet
     out = []
     for q in (right, right * [-1.0, 1.0]):

@@ -6,8 +6,9 @@ largest chord sagitta accepted on the engaged flank arcs and on the large circle
 root, bottom, CS outer, cam contour): an arc of radius ρ gets at most h = √(8·ρ·sag), so a
 linear boundary edge deviates from the exact arc by ≤ sag. On the engaged flanks this keeps
 the contact surfaces within a fraction of the sub-micrometre backlash the FEA resolves; on
-the large circles it keeps the meshed areas exact (see ``curve_size``). Explicit ``[mesh]`` keys (non-zero) replace the
-level's values; ``h_rim`` is always capped at t/4 (at least 4 elements through the rim).
+the large circles it keeps the meshed areas exact (see ``curve_size``). A level's lengths follow the
+module (``CALIBRATION_MODULE``). Explicit ``[mesh]`` keys (non-zero, mm) replace the level's values;
+``h_rim`` is always capped at t/4 (at least 4 elements through the rim).
 """
 from __future__ import annotations
 
@@ -33,6 +34,11 @@ LEVELS = {
     "fine": dict(h_flank=0.012, fillet_div=18, h_tooth=0.04, rim_div=7, h_cs_max=0.5, h_cam=0.8, sag_um=0.03,
                  h_patch=0.003, h_tip=0.0001, h_flank_core=0.0005),
 }
+LENGTH_KEYS = ("h_flank", "h_tooth", "h_cs_max", "h_cam", "sag_um", "h_patch", "h_tip", "h_flank_core")
+# The lengths above (mm, sag_um in µm) were calibrated on dca160, whose module is CALIBRATION_MODULE; a gear
+# of module m gets them times m/CALIBRATION_MODULE (the counts fillet_div and rim_div are kept), so a gear
+# scaled by k in every length gets the same mesh scaled by k, and dca160 its validated sizes exactly.
+CALIBRATION_MODULE = 0.3175
 FAR_SAG = 4.0     # sagitta factor on the flanks outside the engagement sectors
 GROWTH = 0.5      # size increase per unit distance away from a refined curve (mm/mm)
 
@@ -63,13 +69,15 @@ class MeshSizes:
 
 
 def sizes_for(case: Case, fillet_length: float, level: str | None = None) -> MeshSizes:
-    """Sizes of ``level`` (default: the case's ``mesh.level``) with the case's explicit overrides.
+    """Sizes of ``level`` (default: the case's ``mesh.level``), its lengths times m/CALIBRATION_MODULE,
+    with the case's explicit overrides.
 
     ``fillet_length`` (mm) is the arc length of one FS root fillet: the fillet gets
     ``fillet_div`` elements along it unless ``mesh.h_fillet`` says otherwise.
     """
     mk = case.mesh
-    lv = LEVELS[level or mk.level]
+    scale = case.gear.m / CALIBRATION_MODULE
+    lv = {k: v * scale if k in LENGTH_KEYS else v for k, v in LEVELS[level or mk.level].items()}
     t = case.gear.t
     pick = lambda key, val: getattr(mk, key) if getattr(mk, key) > 0 else val  # noqa: E731
     h_flank = pick("h_flank", lv["h_flank"])

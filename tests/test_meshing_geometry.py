@@ -166,8 +166,17 @@ def test_root_fillet_that_does_not_fit_is_caught(case):
     assert 0.02 < rmax < 0.03
     fs_tooth(_with("dca", root_fillet=rmax * 0.999))
     with pytest.raises(CaseError, match="root fillet does not fit") as e:
-        fs_tooth(_with("dca", root_fillet=rmax * 1.001))
-    assert e.value.key == "dca.root_fillet" and f"{rmax:.4f}" in str(e.value)
+        fs_tooth(_with("dca", root_fillet=rmax * 1.001))       # the loader refuses it first
+    assert e.value.key == "dca.root_fillet"
+    # the mesher's own refusal (a case built in code): the largest fillet it suggests is rounded down,
+    # so that value is accepted, not refused again (dca160: 0.026875 mm → 0.0268, not 0.0269)
+    import dataclasses
+
+    with pytest.raises(CaseError, match="fillets of adjacent teeth overlap") as e:
+        fs_tooth(dataclasses.replace(case, dca=dataclasses.replace(case.dca, root_fillet=rmax * 1.001)))
+    suggested = float(str(e.value).split("largest root fillet that fits this tooth is ")[1].split()[0])
+    assert e.value.key == "dca.root_fillet" and rmax - 1e-4 < suggested <= rmax
+    fs_tooth(dataclasses.replace(case, dca=dataclasses.replace(case.dca, root_fillet=suggested)))
     with pytest.raises(CaseError, match="dca.root_fillet"):
         fs_tooth(_with("dca", root_fillet=0.3 * case.gear.m))      # the schema default is too big here
     with pytest.raises(CaseError, match="smaller than the concave arc radius"):
@@ -290,3 +299,96 @@ def test_cli_reports_missing_profile(tmp_path, capsys):
     assert main([str(CASE), "--out", str(tmp_path), "--method", "precise"]) == 2
     err = capsys.readouterr().err
     assert "no CS profile" in err and "make profile" in err
+
+
+# ---------------------------------------------------------------- boundary-exact depths
+def test_cs_depth_is_exact_on_the_outline_and_the_half_pitch_line(case):
+    """The FS tip on the minor axis of a gear with zf a multiple of 4 and zc = zf + 2 (dca160: 160/162)
+    lies exactly on a CS half-pitch line (tooth zf/4 at polar angle 90° = 81·π/162): there the depth is
+    the signed distance to the CS tip circle, negative (in the air), not the clearance counted as
+    interference (a point-in-polygon test puts the polygon's edge, the half-pitch line, outside the air:
+    97 µm of false interference). Points exactly on the outline have depth 0 to round-off; points off it
+    agree with shapely's distance to a dense polyline of three pitches, signed by containment."""
+    from meshing.interference import assembled, cs_depth
+
+    fs = fs_tooth(case)
+    ts = fixture_tooth_space(case)
+    cs = CSRing.from_tooth_space(ts, case)
+    zf, zc = case.gear.zf, case.gear.zc
+    assert zf % 4 == 0 and zc == zf + 2
+    r_tip_cs = ts.pieces[-1].radius                      # the fixture's CS tip circle (concentric)
+    tip = assembled(case, zf, np.array([[0.0, fs.r_tip - fs.r_m]]))[zf // 4, 0]
+    assert abs(math.atan2(tip[0], tip[1]) - (zc // 4 * 2 + 1) * math.pi / zc) < 1e-12   # on the half-pitch line
+    _, _, _, d = cs_depth(tip[None], cs)
+    assert d[0] < 0 and abs(d[0] + (r_tip_cs - math.hypot(*tip))) < 1e-12
+    # the whole check on the assembled gear: the minor-axis tooth is clear by the same amount
+    ov = overlap(case, fs, cs)
+    assert ov.max_depth_mm < 0
+    # on the half-pitch line: below, on and above the CS tip circle
+    half = math.pi / zc
+    for r, want in ((r_tip_cs - 0.01, -0.01), (r_tip_cs, 0.0), (r_tip_cs + 0.01, 0.01)):
+        _, _, _, d = cs_depth(np.array([[r * math.sin(half), r * math.cos(half)]]), cs)
+        assert abs(d[0] - want) < 1e-12, (r, d[0], want)
+    # points exactly on pieces (arc interiors and ends, the line) of the three pitches
+    on = []
+    for k in (-1, 0, 1):
+        for pc in ts.pieces:
+            for s_ in (0.0, 0.37 * pc.length, pc.length):
+                on.append(rotate(-k * 2 * half, pc.point(np.array(s_))))
+    _, _, _, d = cs_depth(np.array(on), cs)
+    assert np.abs(d).max() < 1e-12
+    # off the outline: against shapely (dense polyline, its chord sag < 1e-9 mm), sign by containment
+    rng = np.random.default_rng(3)
+    pitch3 = np.concatenate([rotate(-k * 2 * half, sample_chain(ts.pieces, 2e-5)) for k in (1, 0, -1)])
+    line = shapely.LineString(pitch3)
+    air = shapely.Polygon(np.vstack([[0.0, 0.0], sample_chain(ts.pieces, 2e-5)]))
+    base = sample_chain(ts.pieces, 0.01)
+    pts = base[rng.integers(0, len(base), 400)] + rng.normal(0.0, 0.02, (400, 2))
+    _, _, _, d = cs_depth(pts, cs)
+    dist = shapely.distance(shapely.points(pts), line)
+    inside_air = shapely.contains_xy(air, pts[:, 0], pts[:, 1])
+    sel = (dist > 1e-6) & (np.abs(np.arctan2(pts[:, 0], pts[:, 1])) < half - 1e-9)
+    assert np.abs(np.abs(d[sel]) - dist[sel]).max() < 1e-8
+    assert np.array_equal(d[sel] < 0, inside_air[sel])
+
+
+def test_default_cs_outer_radius_follows_the_gear(case):
+    """mesh.cs_outer_radius = 0 takes the default that follows the gear: 1.25·r_p (or the tooth-space
+    bottom + 4·t if larger), so a gear twice the size gets twice the radius, and the CS ring built
+    with it passes its own rule (outer radius ≥ bottom + 4·t)."""
+    import dataclasses
+
+    from meshing.cs_geometry import OUTER_PITCH_RATIO, default_outer_radius, outer_radius
+    from pipeline.scaling import scaled
+
+    r = default_outer_radius(case)
+    assert r == pytest.approx(OUTER_PITCH_RATIO * case.gear.r_p)
+    assert default_outer_radius(scaled(case, 2.0)) == pytest.approx(2 * r, rel=1e-12)
+    auto = dataclasses.replace(case, mesh=dataclasses.replace(case.mesh, cs_outer_radius=0.0))
+    assert outer_radius(auto) == r and outer_radius(case) == case.mesh.cs_outer_radius
+    cs = CSRing.from_tooth_space(fixture_tooth_space(auto), auto)
+    assert cs.outer_radius == r
+    thick = dataclasses.replace(auto, gear=dataclasses.replace(auto.gear, t=2.0))
+    from conjugate.dca import DCAFlank
+
+    bottom = thick.neutral.major_radius + DCAFlank.from_case(thick).y_tip + thick.cs_profile.c_tip
+    assert default_outer_radius(thick) == pytest.approx(bottom + 8.0)
+
+
+def test_short_cs_piece_is_refused_before_gmsh(case):
+    """A tooth-space piece shorter than MIN_PIECE_M·m is refused by the ring's checks with its name and
+    length (the profile stage never builds one; gmsh would mesh it with degenerate triangles)."""
+    from conjugate.toothspace import MIN_PIECE_M
+    from meshing.build import prepare
+
+    ts = fixture_tooth_space(case)
+    p = list(ts.pieces)
+    arc = p[-1]                                         # the tip arc: cut it to 0.5·MIN_PIECE_M·m
+    th = 0.5 * MIN_PIECE_M * case.gear.m / arc.radius
+    from conjugate.curves import Arc as _Arc
+
+    short = _Arc(arc.center, arc.radius, arc.theta1 + math.copysign(th, arc.theta0 - arc.theta1), arc.theta1)
+    long_ = _Arc(p[-2].center, p[-2].radius, p[-2].theta0, p[-2].theta1)   # unchanged neighbour
+    bad = type(ts)(pieces=tuple(p[:-2]) + (long_, short), labels=ts.labels)
+    with pytest.raises(ValueError, match=r"piece \d+ \(tip\) is .* shorter than 0.001·m"):
+        prepare(case, bad)
