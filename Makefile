@@ -3,6 +3,7 @@
 #   make test               the test suite
 #   make show case=NAME     the resolved case, every default written out
 #   make bench              timings of the fast stages (make bench-all: with the FEA)
+#   make gallery            the gear gallery (cases/gallery/) through every stage, coarse; the scale bench
 # Every target bootstraps .venv (pinned versions from requirements.lock) on first use.
 
 case ?= dca160
@@ -17,7 +18,7 @@ export OMP_NUM_THREADS ?= 1
 RES := results/$(case)
 CASEFILE := cases/$(case).toml
 
-.PHONY: all run test bench bench-all clean venv show study-run regress-update optimise
+.PHONY: all run test bench bench-all clean venv show study-run regress-update optimise gallery gallery-doc
 .DEFAULT_GOAL := all
 
 ifdef study
@@ -57,6 +58,18 @@ study-run: $(STAMP)
 optimise: $(STAMP)
 	$(PY) -m pipeline.optimise $(CASEFILE) $(if $(as),--as $(as)) $(if $(scheduler),--scheduler $(scheduler)) \
 	  $(if $(workers),--workers $(workers))
+
+# ---------------------------------------------------------------- the gear gallery (pipeline/gallery.py)
+# every gallery gear through conjugate → profile → backlash → coarse mesh → coarse FEA of the precise design,
+# then the FEA scale bench; the table in results/gallery/gallery.md (`make gallery-doc` writes it and the
+# scale table into docs/validation.md). `make gallery only="g01 g05"` runs some gears.
+gallery: $(STAMP)
+	@st=0; $(PY) -m pipeline.gallery run --out results/gallery $(if $(only),--only $(only)) || st=1; \
+	  $(if $(only),,$(PY) -m pipeline.gallery scale --out results/gallery || st=1;) \
+	  $(PY) -m pipeline.gallery table --out results/gallery; exit $$st
+
+gallery-doc: $(STAMP)
+	$(PY) -m pipeline.gallery table --out results/gallery --doc docs/validation.md
 
 # ---------------------------------------------------------------- tests, benchmarks
 # two pytest workers (pytest-xdist) on the 2-core reference machine; `make test jobs=1` runs serially
