@@ -76,6 +76,11 @@ def _fillet(C_flank, rho, R, f, inside_space: bool, near) -> tuple[np.ndarray, n
 
 MIN_PIECE_M = 1e-3   # shortest CS tooth-space piece, in modules: a shorter one is never built (a mesher cannot
                      # take it: gmsh's geometric tolerance is ~1e-8 of the model, 0.2–2 nm on catalogue gears)
+TIP_MIDDLE_TOL_RAD = 1e-12  # S2 angle by which a fully rounded tip's fillet may end short of the tooth middle: its end
+                     # is recomputed here from the tip circle that tip_construction bisected until the fillet ends
+                     # past the middle, so it lands on it to round-off (measured −1.4e-14 … +8.7e-13 rad on dca160
+                     # and the gallery); an angle, so it scales with no gear (1e-12·r_tip as a length, ≤ 4e-11 mm
+                     # for the gallery, 1e-7 of the shortest piece MIN_PIECE_M·m)
 TIP_RULES = {
     "c_tip": "tip circle at clearance c_tip, filleted to the convex arc",
     "raised": "tip circle raised above the smallest fitting one until the tip fillet and tip arc are at least "
@@ -357,7 +362,7 @@ class CSToothSpace:
         th_b = _ang(kb_c)
         th_t = _ang(kt_c)
         th_mid = math.pi / 2 - math.pi / self.zc
-        if not th_t >= th_mid:
+        if not th_t >= th_mid - TIP_MIDDLE_TOL_RAD:    # a fully rounded tip ends on the middle, to round-off
             raise ValueError(f"the CS tooth is too thin: the tip fillet ends at S2 angle "
                              f"{math.degrees(math.pi / 2 - th_t):.4f}° beyond the tooth middle "
                              f"{180 / self.zc:.4f}°")
