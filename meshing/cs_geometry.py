@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -28,7 +29,7 @@ from conjugate.plane import rot
 
 from conjugate.toothspace import MIN_PIECE_M
 
-from .chain import Labelled, end, polar_angle, rotate_piece, signed_area, start
+from .chain import Labelled, distance_to_chain, end, polar_angle, rotate_piece, signed_area, start
 
 CS_GROUPS = ("cs_tips", "cs_fillets", "cs_flanks", "cs_bottoms")
 OUTER_PITCH_RATIO = 1.25   # default CS outer radius, in pitch radii r_p = m·zf/2 (at least the tooth-space
@@ -49,6 +50,10 @@ def outer_radius(case: Case) -> float:
     r = case.mesh.cs_outer_radius
     return r if r > 0 else default_outer_radius(case)
 MAX_CORNER = math.radians(30.0)   # largest direction change accepted where two pieces meet
+SYMMETRY_TOL_M = 1e-9             # a tooth-space chain is mirror-symmetric about its axis if its mirror image lies
+                                  # within this many modules of it (the profile stage's left flank is the exact
+                                  # mirror of the right: round-off, ~1e-14 mm); an asymmetry below it moves an
+                                  # assembly depth (meshing.interference.cs_depth) by less, ≤ 5e-10 mm on the gallery
 
 
 def _tangent(pc, at_end: bool) -> np.ndarray:
@@ -207,6 +212,15 @@ class CSRing:
                              "(replicated outline is not simple)")
         if "cs_flanks" not in self.groups:
             raise ValueError("CS tooth space has no flank pieces")
+
+    @cached_property
+    def mirror_symmetric(self) -> bool:
+        """Whether the tooth-space chain is its own mirror image about its axis (x → −x, within
+        SYMMETRY_TOL_M·m): then the ring is symmetric about every half-pitch line, which
+        :func:`meshing.interference.cs_depth` uses to measure against one pitch instead of three."""
+        pts = sample_chain(self.pieces, self._ds())
+        return bool(distance_to_chain(self.pieces, pts * np.array([-1.0, 1.0])).max()
+                    <= SYMMETRY_TOL_M * self.module)
 
     # ------------------------------------------------------------ replication
     def ring(self) -> list[Labelled]:

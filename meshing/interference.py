@@ -7,9 +7,10 @@ is p = r(φ1)·(sin φ1, cos φ1) and its axis turned by β = φ1 + μ, μ = −
 
 The FS outline of every tooth (flanks, tip, fillets, sampled every 2 µm on dca160, in proportion to the module elsewhere, exact points) is
 mapped so, folded into its CS tooth space, and its depth inside the CS material measured:
-the signed distance to the exact tooth-space chain and its two neighbours (analytic per piece, the
-side from the tangent at the nearest point), so a point on the CS outline — an FS tip on a
-half-pitch line included — has depth 0. A depth above ``mesh.interference_tol_um`` is an error.
+the signed distance to the exact tooth-space chain (analytic per piece, the side from the tangent
+at the nearest point; the chain alone when it is mirror-symmetric, the profile stage's always is,
+else with its two neighbours), so a point on the CS outline — an FS tip on a half-pitch line
+included — has depth 0. A depth above ``mesh.interference_tol_um`` is an error.
 """
 from __future__ import annotations
 
@@ -93,12 +94,20 @@ def three_pitches(cs: CSRing) -> tuple:
 
 def cs_depth(g: np.ndarray, cs: CSRing) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Depth of global points (..., 2) inside the CS material (mm; > 0 inside, < 0 in a tooth space's
-    air, 0 on the outline), from the exact signed distance to the tooth-space chain and its neighbours
+    air, 0 on the outline), from the exact signed distance to the tooth-space chain of the point's sector
     (:func:`meshing.chain.signed_distance_to_chain`: exact on the boundary, no point-in-polygon parity).
-    Returns (j, local points, nearest outline points in space j's frame, depth). Points beyond the
-    outer circle count as outside the CS (negative)."""
+
+    If the chain is mirror-symmetric about its axis (:attr:`CSRing.mirror_symmetric`), so is the ring
+    about every half-pitch line, and the chain alone is measured: a nearer outline point beyond the
+    line has its mirror image in the point's own sector, at least as near. Where the nearest point
+    is the chain's end (on the line) the point lies on the line or between it and the end's normal,
+    on the side of the end's tangent its depth has (the ring is G1 there, or turns by less than
+    ``cs_geometry.MAX_CORNER``). Otherwise the chain and its two neighbours are measured
+    (:func:`three_pitches`). Returns (j, local points, nearest outline points in space j's frame,
+    depth). Points beyond the outer circle count as outside the CS (negative)."""
     j, loc = fold(g, cs)
-    near, sd = signed_distance_to_chain(three_pitches(cs), loc, free="right")
+    chain = cs.pieces if cs.mirror_symmetric else three_pitches(cs)
+    near, sd = signed_distance_to_chain(chain, loc, free="right")
     depth = -sd
     r = np.hypot(loc[..., 0], loc[..., 1])
     return j, loc, near, np.where(r > cs.outer_radius, -np.abs(depth), depth)

@@ -352,6 +352,46 @@ def test_cs_depth_is_exact_on_the_outline_and_the_half_pitch_line(case):
     assert np.array_equal(d[sel] < 0, inside_air[sel])
 
 
+
+def test_cs_depth_of_one_pitch_needs_a_mirror_symmetric_chain(case):
+    """cs_depth measures one pitch only when the chain is its own mirror image (then a nearer outline
+    point across a half-pitch line has its mirror in the point's own sector). The profile stage's chain
+    (here the fixture's) is; the same chain turned by a fifth of the half pitch is not, and its depths
+    — from the chain and its two neighbours — agree with shapely's distance to the dense ring of three
+    pitches, signed by containment in their air, including points beside the half-pitch lines, where
+    the chain alone (the symmetric shortcut) is wrong by up to the turn."""
+    import dataclasses
+
+    from meshing.chain import rotate_piece, signed_distance_to_chain
+    from meshing.interference import cs_depth
+
+    ts = fixture_tooth_space(case)
+    cs = CSRing.from_tooth_space(ts, case)
+    assert cs.mirror_symmetric
+    half = math.pi / case.gear.zc
+    eps = 0.2 * half
+    turned = tuple(rotate_piece(p, eps) for p in cs.pieces)            # polar angles −π/zc + ε … π/zc + ε
+    bent = dataclasses.replace(cs, pieces=turned)
+    assert not bent.mirror_symmetric
+    # points beside both half-pitch lines of space 0, from the CS tip circle out to the bottom
+    rng = np.random.default_rng(5)
+    r_lo, r_hi = bent.radii()
+    th = rng.choice([-1.0, 1.0], 600) * half + rng.uniform(-0.4 * half, 0.4 * half, 600)
+    r = rng.uniform(r_lo - 0.05, r_hi, 600)
+    pts = np.stack([r * np.sin(th), r * np.cos(th)], -1)
+    _, loc, _, d = cs_depth(pts, bent)
+    dense = [rotate(-k * 2 * half, sample_chain(turned, 2e-5)) for k in (1, 0, -1)]
+    line = shapely.LineString(np.concatenate(dense))
+    air = shapely.union_all([shapely.Polygon(np.vstack([[0.0, 0.0], c])) for c in dense])
+    dist = shapely.distance(shapely.points(loc), line)
+    sel = dist > 1e-6
+    assert sel.sum() > 500
+    assert np.abs(np.abs(d[sel]) - dist[sel]).max() < 1e-8
+    assert np.array_equal(d[sel] < 0, shapely.contains_xy(air, loc[sel, 0], loc[sel, 1]))
+    # the shortcut on this chain would be wrong: it is what the symmetry check guards
+    _, sd1 = signed_distance_to_chain(turned, loc, free="right")
+    assert np.abs(-sd1[sel] - d[sel]).max() > 1e-3
+
 def test_default_cs_outer_radius_follows_the_gear(case):
     """mesh.cs_outer_radius = 0 takes the default that follows the gear: 1.25·r_p (or the tooth-space
     bottom + 4·t if larger), so a gear twice the size gets twice the radius, and the CS ring built
