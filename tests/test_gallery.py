@@ -8,7 +8,7 @@ under the true kinematics (continuous minimum of the gap over φ1 ∈ [0°, 90°
 symmetry) — nor with ``cs_profile.fit = "lsq"`` (the least-squares shape moved clear of its cuts), no
 offset set — and the mesher's checks pass: the FS tooth, the CS ring of both designs, the assembly
 overlap of the precise design within ``backlash.interference_tol_um`` (1 nm).
-gmsh itself runs on the gallery's first gear in ``tests/test_scale.py`` (three meshes) and on every gear
+gmsh itself runs on the gallery's first gear in ``tests/test_scale.py`` (two meshes, k = 0.5 and 2) and on every gear
 in ``make gallery``.
 """
 from __future__ import annotations

@@ -1,6 +1,7 @@
 """Scale invariance (pipeline/scaling.py): a gear scaled by k in every in-plane length is the same gear.
 
-The gallery's first gear (g01: m = 0.1 mm, zf = 100, the cheapest) and its copies at k = 0.5 and 2:
+The gallery's first gear (g01: m = 0.1 mm, zf = 100, the cheapest) and its copies at k = 0.5 and 2
+(exact in binary: no round-off in the scaling) and 1.3 (zones and backlash only):
 
 - the conjugate zones of both methods are the same angles (≤ 1e-9°): no length in the conjugate
   stage is absolute (the solver's tolerances are angles, or lengths scaled with the gear);
@@ -8,8 +9,9 @@ The gallery's first gear (g01: m = 0.1 mm, zf = 100, the cheapest) and its copie
   g(φ1) of each design (precise kinematics, φ1 ∈ [0°, 90°], which covers the cycle by symmetry) agrees
   after division by k to BACKLASH_TOL_UM — the fit's optimisers stop at their tolerances, not at the
   exact optimum, so the fitted chain is scale-equivariant to its convergence, not to round-off;
-- the coarse gmsh meshes of the precise design (this is also the gallery gear's mesh test) have
-  element counts within 1 % per body, pass the quality thresholds and their exact areas scale by k².
+- the coarse gmsh meshes of the precise design at k = 0.5 and 2 (a factor 4; this is also the gallery
+  gear's gmsh test) have element counts within 1 % per body, pass the quality thresholds and their
+  exact areas scale by 16.
 
 The FEA's part, the stresses (face width fixed, torque × k²), is the bench ``python -m pipeline.gallery
 scale`` (three coarse FEAs; docs/validation.md); here its premise is tested cheaply:
@@ -37,6 +39,7 @@ ZONE_TOL_DEG = 1e-9
 # ≤ 1.3e-5 µm of backlash and ≤ 3e-7 of the radii (k = 0.5, 0.7, 1.3, 2)
 BACKLASH_TOL_UM = 5e-5
 RADIUS_RTOL = 1e-6
+AREA_RTOL = 1e-7          # the CS's exact area follows the fitted chain: to its convergence (measured 1e-8)
 COUNT_TOL = 0.01
 
 
@@ -86,15 +89,18 @@ def test_zones_backlash_and_mesh_scale_with_the_gear(gear, tmp_path):
                 assert math.isclose(getattr(d.fit.fit, a) / k, getattr(d1.fit.fit, a), rel_tol=RADIUS_RTOL), a
             g1, gk = _gap(cases[1.0], d1, phi1), _gap(cases[k], d, phi1)
             assert np.abs(gk / k - g1).max() <= BACKLASH_TOL_UM, (k, m, np.abs(gk / k - g1).max())
-    q = {}
-    for k, c in cases.items():
-        q[k] = mesh_design(c, des[k]["precise"].ts, tmp_path / f"k{k:g}", "precise", "coarse", pictures=False)
-    for k in K:
-        for body in ("fs", "cs", "cam"):
-            n1, nk = q[1.0]["bodies"][body]["elements"], q[k]["bodies"][body]["elements"]
-            assert abs(nk - n1) <= COUNT_TOL * n1, (k, body, n1, nk)
-            a1, ak = q[1.0]["bodies"][body]["exact_area_mm2"], q[k]["bodies"][body]["exact_area_mm2"]
-            assert math.isclose(ak, k * k * a1, rel_tol=1e-9), (k, body)
+    # the two scaled meshes against each other: a factor 4 apart, so a mesh length that does not follow the
+    # module shows more than against the unscaled gear, for two meshes instead of three
+    lo, hi = K
+    q = {k: mesh_design(cases[k], des[k]["precise"].ts, tmp_path / f"k{k:g}", "precise", "coarse", pictures=False)
+         for k in K}
+    for body in ("fs", "cs", "cam"):
+        n_lo, n_hi = q[lo]["bodies"][body]["elements"], q[hi]["bodies"][body]["elements"]
+        assert abs(n_hi - n_lo) <= COUNT_TOL * n_lo, (body, n_lo, n_hi)
+        a_lo, a_hi = q[lo]["bodies"][body]["exact_area_mm2"], q[hi]["bodies"][body]["exact_area_mm2"]
+        assert math.isclose(a_hi, (hi / lo) ** 2 * a_lo, rel_tol=AREA_RTOL), body
+        for k in K:
+            assert q[k]["bodies"][body]["min_angle_deg"] >= cases[k].mesh.min_angle_deg, (k, body)
 
 
 def test_fe_stiffness_and_stresses_are_scale_invariant():
