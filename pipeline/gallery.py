@@ -20,7 +20,8 @@ conjugate, profile and backlash stages (both designs), the coarse mesh and the c
 precise design; a gear passes when every stage succeeds and the precise design neither interferes
 in the backlash map (deeper than ``backlash.interference_tol_um``) nor at assembly. Its record is
 ``DIR/<name>/gallery.json``; ``table`` gathers the records into ``DIR/gallery.md`` / ``.json`` and,
-with ``--doc``, writes the table between the gallery markers of that file.
+with ``--doc``, writes the table between the gallery markers of that file (only from every gear's
+record with its FEA: a partial table is refused).
 
 ``scale``: the FEA part of the scale invariance (``pipeline.scaling``): one gear and its copies scaled
 by k (every length × k, torque × k², face width fixed), each through the coarse FEA of the precise
@@ -356,9 +357,25 @@ def _splice(text: str, begin: str, end: str, rows: list[str]) -> str:
     return text[:i] + "\n" + "\n".join(rows) + "\n" + text[j:]
 
 
+def incomplete(out: Path, recs: list[dict]) -> list[str]:
+    """Why the records in ``out`` are not the whole gallery's: gears with no record, gears that ran
+    through without their FEA (``run --no-fea``, ``only``). Empty: the table may go into the docs."""
+    have = {r["name"]: r for r in recs}
+    missing = [g.name for g in GEARS if g.name not in have]
+    no_fea = [n for n, r in have.items() if not r.get("failed") and "fea" not in r.get("seconds", {})]
+    why = []
+    if missing:
+        why.append(f"no record in {out} for {', '.join(missing)}")
+    if no_fea:
+        why.append(f"no FEA for {', '.join(no_fea)}")
+    return why
+
+
 def table(out: Path, doc: Path | None = None) -> str:
     """Gather ``out/*/gallery.json`` into ``out/gallery.md`` / ``.json``; with ``doc``, write the table
-    (and the scale bench's, if ``out/scale.json`` exists) between that file's markers."""
+    (and the scale bench's, if ``out/scale.json`` exists) between that file's markers — only from the
+    whole gallery with its FEA (:func:`incomplete`; ValueError otherwise), so the docs never hold a
+    partial table."""
     from casefile.output import write_json, write_text
 
     names = [g.name for g in GEARS]
@@ -368,6 +385,10 @@ def table(out: Path, doc: Path | None = None) -> str:
     write_text(out / "gallery.md", md)
     write_json(out / "gallery.json", {"gears": recs})
     if doc is not None:
+        why = incomplete(out, recs)
+        if why:
+            raise ValueError(f"not writing the gallery table into {doc}: " + "; ".join(why)
+                             + " (run `make gallery` first)")
         text = _splice(doc.read_text(), BEGIN, END, rows)
         sc = _read(out / "scale.json")
         if sc:
@@ -428,7 +449,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"[gallery] {len(recs) - len(failed)} of {len(recs)} gears passed" + (f"; failed: {failed}" if failed else ""))
         return 1 if failed else 0
     if a.cmd == "table":
-        print(table(Path(a.out), Path(a.doc) if a.doc else None), end="")
+        try:
+            print(table(Path(a.out), Path(a.doc) if a.doc else None), end="")
+        except ValueError as exc:
+            print(f"python -m pipeline.gallery table: {exc}", file=sys.stderr)
+            return 1
         return 0
     sc = scale(Path(a.out), a.gear, tuple(a.k))
     return 1 if any(v["failed"] for v in sc["variants"]) else 0

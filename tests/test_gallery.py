@@ -85,3 +85,24 @@ def test_gallery_gear_through_the_mesh_checks(name):
         _, _, ov = prepare(case, d.ts, f"{method}: ")
         assert ov["max_depth_um"] <= case.backlash.interference_tol_um, (name, ov)
     assert not problems, problems
+
+
+def test_gallery_doc_takes_only_the_whole_gallery(tmp_path):
+    """``make gallery-doc`` (``table --doc``) writes docs/validation.md's gallery table only from every
+    gear's record with its FEA: with none it refuses, naming the gears, and leaves the file as it was.
+    The file's markers exist, and writing between them is idempotent and leaves the rest alone."""
+    from pathlib import Path
+
+    doc = tmp_path / "validation.md"
+    original = (Path(gallery.ROOT) / "docs" / "validation.md").read_text()
+    doc.write_text(original)
+    with pytest.raises(ValueError, match="no record .*g01.*g12"):
+        gallery.table(tmp_path / "results", doc)
+    assert doc.read_text() == original
+    assert gallery.main(["table", "--out", str(tmp_path / "results"), "--doc", str(doc)]) == 1
+    for begin, end in ((gallery.BEGIN, gallery.END), (gallery.BEGIN_SCALE, gallery.END_SCALE)):
+        rows = ["| x |", "|---|"]
+        once = gallery._splice(original, begin, end, rows)
+        assert gallery._splice(once, begin, end, rows) == once
+        assert once.split(begin)[0] == original.split(begin)[0] and once.split(end)[1] == original.split(end)[1]
+        assert f"{begin}\n| x |\n|---|\n{end}" in once
