@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from conjugate.curves import Arc
-from fem import elasticity
+from fem import elasticity, meshes
 from fem.constraints import ConstraintBuilder, mean_motion_rows
 from fem.contact import ContactPair
 from fem.material import Material
@@ -20,24 +20,6 @@ from meshing.halfturn import SymmetryError, half_chain, polar
 
 R_M, A, T = 24.745, 24.745 + 0.3175, 0.55
 E = 206000.0
-
-
-def _polar_ring(r_in: float, r_out: float, n_r: int, n_t: int):
-    """A structured annulus (n_t even: point-symmetric up to sin/cos round-off), body 'fs'."""
-    r = np.linspace(r_in, r_out, n_r + 1)
-    t = 2 * np.pi * np.arange(n_t) / n_t
-    R, TH = np.meshgrid(r, t, indexing="ij")
-    p = np.stack([R.ravel() * np.sin(TH.ravel()), R.ravel() * np.cos(TH.ravel())])
-    idx = lambda i, k: i * n_t + k % n_t   # noqa: E731
-    tris = []
-    for i in range(n_r):
-        for k in range(n_t):
-            a, b, c, d = idx(i, k), idx(i, k + 1), idx(i + 1, k + 1), idx(i + 1, k)
-            tris += [(a, b, c), (a, c, d)]
-    tri = np.array(tris).T
-    ring_in = np.array([[idx(0, k), idx(0, k + 1)] for k in range(n_t)]).T
-    ring_out = np.array([[idx(n_r, k), idx(n_r, k + 1)] for k in range(n_t)]).T
-    return from_arrays(p, tri, np.zeros(tri.shape[1]), ("fs",), {"fs_in": ring_in, "fs_out": ring_out})
 
 
 def _assemble(m, half: bool):
@@ -69,7 +51,7 @@ def test_half_turn_ties_give_the_full_solution_on_a_ring_on_the_cam():
     contact solutions, 1e-8 Newton tolerance and 0.05 µm penetration: the Uzawa passes of the two
     may stop at different multipliers within those bounds; measured 7e-11), the same contact
     force (measured 1e-9), half the unknowns, and the reduced field is exactly point-symmetric."""
-    m = _polar_ring(R_M - T / 2, R_M + T / 2, 3, 720)
+    m = meshes.polar_ring(R_M - T / 2, R_M + T / 2, 3, 720)
     pr_f, pair_f, dm_f = _assemble(m, half=False)
     pr_h, pair_h, dm_h = _assemble(m, half=True)
     assert dm_h.nq == m.ndof // 2
@@ -85,7 +67,7 @@ def test_half_turn_ties_give_the_full_solution_on_a_ring_on_the_cam():
 
 
 def test_half_turn_pairs_reject_an_unsymmetric_mesh():
-    m = _polar_ring(10.0, 12.0, 2, 40)
+    m = meshes.polar_ring(10.0, 12.0, 2, 40)
     X = m.node_coords().copy()
     assert half_turn_pairs(X, [np.arange(X.shape[1])]) is not None
     X[0, 5] += 1e-4   # one node moved by 0.1 µm: no partner within 1e-9 of the size
