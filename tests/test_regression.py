@@ -49,6 +49,35 @@ def test_coarse_dca160_matches_golden(tmp_path):
             (f,) = (tmp_path / "results").glob(f"*/{d}/fea/summary.json")
             for step in ("assembly", "load"):   # the flanks' pressure-error bound, fea.pressure_rtol
                 assert json.loads(f.read_text())["steps"][step]["metrics"]["flank_pressure_error"] <= 0.01
+        _a_state_that_does_not_converge_ends_in_failed_json(tmp_path)
     else:   # the stages before the FEA were compared: say that the FEA part was not
         pytest.skip("FEA part of the regression skipped (FEM_SKIP_FEA_REGRESSION=1); the conjugate, profile, "
                     "backlash and mesh metrics matched the golden file")
+
+
+def _a_state_that_does_not_converge_ends_in_failed_json(tmp_path):
+    """The same coarse case allowed 2 Newton iterations and no cut-back (the nonlinear assembly
+    needs 7–10 on its first increment): the FEA CLI exits 3, ``failed.json`` holds the residual
+    history, and the summary of the converged run above is removed (no summary that looks like a
+    result). Run on the regression's mesh, so it costs one FEA setup."""
+    import subprocess
+    import sys
+
+    import tomli_w
+
+    from pipeline.regress import ROOT, coarse_case_raw
+
+    raw = coarse_case_raw()
+    raw.setdefault("advanced", {}).setdefault("fea", {}).update({"newton_max_iter": 2, "max_cutbacks": 0})
+    case_file = tmp_path / "dca160_coarse_2it.toml"
+    case_file.write_text(tomli_w.dumps(raw))
+    fea = next((tmp_path / "results").glob("*/precise/fea"))
+    assert (fea / "summary.json").is_file()
+    p = subprocess.run([sys.executable, "-m", "fem", str(case_file), "--out", str(tmp_path / "results"),
+                        "--method", "precise", "--no-pictures"], cwd=ROOT, capture_output=True, text=True,
+                       env={**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1"})
+    assert p.returncode == 3, p.stdout[-2000:] + p.stderr[-2000:]
+    failed = json.loads((fea / "failed.json").read_text())
+    assert failed["step"] == "assembly" and failed["history"] and failed["history"][-1]["residuals"]
+    assert not (fea / "summary.json").exists()
+
