@@ -278,44 +278,74 @@ def ring_nl():
 
 
 @pytest.fixture(scope="module")
+def ring_nl_exact():
+    """The same with the penetration bounded at 1e-7 mm (0.1 nm): the exact-contact limit."""
+    return _ring_on_cam(True, max_penetration=1e-7)
+
+
+@pytest.fixture(scope="module")
 def ring_lin():
     return _ring_on_cam(False)
 
 
 # CalculiX 2.20 on the same ring and cam (4 × 2000 quadratic plane-stress elements, frictionless
-# penalty contact; the figures of the team's comparison, linear and NLGEOM)
+# node-to-surface penalty contact). CCX_LINEAR, CCX_NLGEOM: the figures of the team's first comparison
+# (issue 30; its deck is lost). CCX_NLGEOM_K: the runs of validation/calculix (quarter ring, the cam a
+# kinematic layer of CPS8) at penalty slopes K = 1e4 and 1e7 MPa/mm, penetration 4.4 and 0.005 nm:
+# the extent shrinks with the penetration (57.15, 56.25, 55.80, 55.62° at K = 1e4 … 1e7), every other
+# figure stays within 0.01 µm and 0.1 %. The first comparison's ±59.6° is where the gap has already
+# opened to 10 nm: not the converged extent (docs/validation.md).
 CCX_LINEAR = {"gap_minor_um": 8.59, "gap_45_um": 0.32, "u_r_minor_mm": -0.31096, "extent_deg": 38.1,
               "hoop_major_MPa": -90.71, "hoop_minor_MPa": 83.52, "cam_force_N": 23.0}
 CCX_NLGEOM = {"gap_minor_um": 0.58, "gap_45_um": 0.00, "u_r_minor_mm": -0.31897, "extent_deg": 59.6,
               "hoop_major_MPa": -90.53, "hoop_minor_MPa": 87.46, "cam_force_N": 28.3}
+CCX_NLGEOM_K = {
+    1e4: {"gap_minor_um": 0.612, "gap_45_um": -0.0016, "u_r_minor_mm": -0.31894, "extent_deg": 57.15,
+          "hoop_major_MPa": -90.51, "hoop_minor_MPa": 87.38, "cam_force_N": 28.24},
+    1e7: {"gap_minor_um": 0.602, "gap_45_um": 0.0000, "u_r_minor_mm": -0.31895, "extent_deg": 55.62,
+          "hoop_major_MPa": -90.51, "hoop_minor_MPa": 87.39, "cam_force_N": 28.27},
+}
 
 
-def _check_against(fig: dict, ref: dict, extent_tol: float = 1.0) -> None:
+def _check_against(fig: dict, ref: dict, extent_tol: float | None = 1.0) -> None:
     """Gaps within 0.05 µm and u_r within 0.05 µm (the contact tolerance; CalculiX's figures are
-    given to 0.01 µm), stresses and the cam force within 2 %, the contact extent within
-    ``extent_tol`` degrees."""
+    given to 0.01 µm or better), stresses and the cam force within 2 %, the contact extent within
+    ``extent_tol`` degrees (None: not compared)."""
     assert abs(fig["gap_minor_um"] - ref["gap_minor_um"]) <= 0.05
     assert abs(fig["gap_45_um"] - ref["gap_45_um"]) <= 0.05
     assert abs(fig["u_r_minor_mm"] - ref["u_r_minor_mm"]) <= 0.05e-3
     for k in ("hoop_major_MPa", "hoop_minor_MPa", "cam_force_N"):
         assert abs(fig[k] / ref[k] - 1) <= 0.02, k
-    assert abs(fig["extent_deg"] - ref["extent_deg"]) <= extent_tol
+    if extent_tol is not None:
+        assert abs(fig["extent_deg"] - ref["extent_deg"]) <= extent_tol
+
+
+CCX_LINEAR_K1E6 = {"gap_minor_um": 8.600, "gap_45_um": 0.2871, "u_r_minor_mm": -0.31095, "extent_deg": 36.18,
+                   "hoop_major_MPa": -90.67, "hoop_minor_MPa": 83.48, "cam_force_N": 23.00}   # penetration 0.14 nm
 
 
 def test_linear_ring_on_the_cam_against_calculix(ring_lin):
-    """The linear model lifts off the cam: 8.6 µm at the minor axis, contact over ±38° only
-    (measured 8.593 µm, 0.284 µm at 45°, ±37.8°, −90.66 / 83.48 MPa, 23.01 N)."""
+    """The linear model lifts off the cam: 8.6 µm at the minor axis, contact over ±36–38° only
+    (default penalty, 5 nm: 8.593 µm, 0.284 µm at 45°, ±37.8°, −90.66 / 83.48 MPa, 23.01 N, against
+    the first comparison; exact contact, 0.1 nm: 8.586 µm, 0.286 µm, ±36.0°, against CalculiX at
+    K = 1e6, 0.14 nm: ±36.18°)."""
     _check_against(_ring_figures(ring_lin), CCX_LINEAR)
+    _check_against(_ring_figures(_ring_on_cam(False, max_penetration=1e-7)), CCX_LINEAR_K1E6)
 
 
-def test_nonlinear_ring_on_the_cam_against_calculix_nlgeom(ring_nl):
-    """Geometrically nonlinear: the ring stays on the cam to ±57° and is 0.59 µm off it at the minor
-    axis (measured 0.588 µm, −0.002 µm at 45°, u_r −0.318962 mm, −90.49 / 87.40 MPa, 28.31 N);
-    at the major axis the bore's hoop stress is the thin-ring bending stress of the cam's
-    curvature, −E(t/2)(a/b² − 1/r_m) = −90.44 MPa, within 0.5 % (curved-beam and contact-pressure
-    corrections)."""
+def test_nonlinear_ring_on_the_cam_against_calculix_nlgeom(ring_nl, ring_nl_exact):
+    """Geometrically nonlinear: the ring stays on the cam to ±56–57° and is 0.58–0.59 µm off it at
+    the minor axis. With the default penalty (penetration 5.2 nm; measured 0.588 µm, −0.002 µm at
+    45°, u_r −0.318962 mm, ±57.42°, −90.49 / 87.40 MPa, 28.31 N) against the first comparison's
+    figures (extent not compared: see CCX_NLGEOM_K) and CalculiX at a like penetration (K = 1e4,
+    4.4 nm: ±57.15°); in the exact-contact limit (measured 0.577 µm, ±55.80°, 28.33 N) against
+    CalculiX's stiffest penalty (K = 1e7: ±55.62°). At the major axis the bore's hoop stress is the
+    thin-ring bending stress of the cam's curvature, −E(t/2)(a/b² − 1/r_m) = −90.44 MPa, within
+    0.5 % (curved-beam and contact-pressure corrections)."""
     fig = _ring_figures(ring_nl)
-    _check_against(fig, CCX_NLGEOM, extent_tol=2.5)
+    _check_against(fig, CCX_NLGEOM, extent_tol=None)
+    _check_against(fig, CCX_NLGEOM_K[1e4])
+    _check_against(_ring_figures(ring_nl_exact), CCX_NLGEOM_K[1e7])
     cam = ring_nl["pair"].master
     thin = -E * (T / 2) * (cam.a / cam.b**2 - 1 / R_M)
     assert abs(fig["hoop_major_MPa"] / thin - 1) < 0.005
