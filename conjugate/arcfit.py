@@ -104,10 +104,18 @@ def _deviation(v: np.ndarray, q: np.ndarray) -> np.ndarray:
     t = rel @ d
     cc = T + rc * n
     cv = T + L * d - rv * n
-    dc = rc - np.linalg.norm(q - cc, axis=-1)
+    dc = rc - _norm(q - cc)
     dl = rel @ n
-    dv = np.linalg.norm(q - cv, axis=-1) - rv
+    dv = _norm(q - cv) - rv
     return np.where(t < 0, dc, np.where(t <= L, dl, dv))
+
+
+def _norm(w: np.ndarray) -> np.ndarray:
+    """|w| over the last axis (length 2): the operations of ``np.linalg.norm(w, axis=-1)`` (the sum of
+    the squares, then the root: the same bits) without its overhead, which dominates on the fit's
+    few hundred points."""
+    x, y = w[..., 0], w[..., 1]
+    return np.sqrt(x * x + y * y)
 
 
 # ---------------------------------------------------------------------------- initial guess
@@ -291,10 +299,16 @@ def _fit(q: np.ndarray, mode: str, v0: np.ndarray, keep_out, continuous: bool, l
         A = np.concatenate([t[0] for t in terms]) / UM
         B = np.concatenate([t[1] for t in terms]) / UM
 
-        def margin_of(z):
-            v = v0 + full(z) * _SCALE
+        margins: dict[float, np.ndarray] = {}
+
+        def margin_of(z):   # depends on the radii only: kept per curvature bound (the difference
+            v = v0 + full(z) * _SCALE      # quotients of the other four parameters reuse it)
             k_chain = 1.0 / max(min(v[4], v[5]), 1e-300)
-            return np.max(A + k_chain * B, axis=1) + CLEARANCE_FLOOR_UM
+            if k_chain not in margins:
+                if len(margins) > 64:
+                    margins.clear()
+                margins[k_chain] = np.max(A + k_chain * B, axis=1) + CLEARANCE_FLOOR_UM
+            return margins[k_chain]
     else:
         def margin_of(z):
             return np.zeros(len(qc))
