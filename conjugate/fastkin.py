@@ -1,30 +1,25 @@
-"""Exact kinematics made cheap to evaluate many times, for the in-memory design evaluation.
-
-Two pieces, both drop-in replacements that keep the results of the conjugate solver to
-round-off (``tests/test_design_eval.py`` compares zones and points with :func:`conjugate.solver.solve`):
+"""Exact kinematics made cheap to evaluate many times: the backlash over the engagement sector
+(:mod:`conjugate.backlash_sector`, the design evaluation's backlash step) and the search report.
 
 - :class:`TabulatedEllipse`: the neutral ellipse whose arc length s(φ1) on |φ1| ≤ 90° is a
   cubic Hermite interpolant of the closed form b·E(τ, −ε²) with the exact derivative
   ds/dφ1 = sqrt(r² + ṙ²) at the nodes. ``scipy.special.ellipeinc`` is most of the cost of one
   pose; the interpolant costs a few array operations. Interpolation error ≤ h⁴/384·max|s⁗|
-  (h = 0.01°), measured ≤ 1e-11 mm against the closed form (the solver's tolerances are 1e-9 mm
-  for the cover depth and 1e-8° for the zone bounds). Outside |φ1| ≤ 90° the closed form is used.
-- :class:`PoseCover`: the cover test of :class:`conjugate.envelope.Cover` with the tooth pose
-  (β, p) computed alone, without the derivatives that the cover test never uses (the same
-  formulas as :meth:`conjugate.kinematics.Kinematics._precise`, so the same numbers).
+  (h = 0.01°), measured ≤ 1e-11 mm against the closed form (``tests/test_design_eval.py``). Outside
+  |φ1| ≤ 90° the closed form is used.
+- :func:`precise_pose`: the tooth pose (β, p) alone, by the formulas of
+  :meth:`conjugate.kinematics.Kinematics._precise`.
 
 Frames and units as in ``conjugate.kinematics`` (mm, rad).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import cached_property
 from types import SimpleNamespace
 
 import numpy as np
 
-from .envelope import Cover
 from .kinematics import Ellipse, Kinematics
 
 TABLE_INTERVALS = 18000   # nodes every 0.01° over [−90°, 90°]
@@ -85,55 +80,3 @@ def precise_pose(kin: Kinematics, x: np.ndarray) -> SimpleNamespace:
     beta = gamma - np.arctan(r1 / r)
     p = r[..., None] * np.stack([np.sin(gamma), np.cos(gamma)], -1)
     return SimpleNamespace(beta=beta, p=p)
-
-
-@dataclass(frozen=True)
-class PoseCover(Cover):
-    """:class:`Cover` evaluating only the tooth pose (precise kinematics; others fall back)."""
-
-    def _pose(self, x):
-        if self.kin.method != "precise":
-            return self.kin(x)
-        return precise_pose(self.kin, np.asarray(x, dtype=float))
-
-    def _grid(self, window=None):
-        lo, hi = self.x_range
-        if window is None:
-            xs = np.linspace(lo, hi, self.n_grid)
-        else:
-            a, b = max(lo, window[0]), min(hi, window[1])
-            n = max(121, int(self.n_grid * (b - a) / (hi - lo)))
-            xs = np.linspace(a, b, n)
-        return xs, self._pose(xs)
-
-    def depth_at(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
-        from .kinematics import rotate_t
-
-        mo = self._pose(np.asarray(x, dtype=float))
-        local = rotate_t(mo.beta, q - mo.p)
-        return self.flank.inside_depth(local)
-
-
-def solve_precise(case, n_flank: int | None = None, n_wg: int | None = None, zone_tol_deg: float | None = None):
-    """Right-flank branches and zones of the precise method, in memory (no files).
-
-    The algorithm of :func:`conjugate.solver.solve_flank` (trace, classify, zones) on the fast
-    kinematics and cover test; the seeding grids and zone tolerance default to the case's.
-    Returns (branches, zones, kinematics, flank).
-    """
-    from .branches import trace
-    from .dca import DCAFlank
-    from .envelope import Meshing
-    from .zones import classify, zones_of
-
-    cj = case.conjugate
-    n_flank = n_flank or cj.n_flank
-    n_wg = n_wg or cj.n_wg
-    ztol = zone_tol_deg or cj.zone_tol_deg
-    flank = DCAFlank.from_case(case)
-    kin = precise_kinematics(case)
-    mesh = Meshing(flank, kin, +1)
-    cover = PoseCover(flank, kin, n_grid=n_wg)
-    xtol = math.radians(ztol) * 1e-2
-    branches = [classify(mesh, cover, b, cj.cover_tol_mm, xtol) for b in trace(mesh, n_flank, n_wg)]
-    return branches, zones_of(branches, "right"), kin, flank

@@ -1,29 +1,30 @@
 """The in-memory design evaluation against the pipeline's own stages and brute force.
 
-Each fast piece of ``conjugate/design_eval.py`` replaces a stage computation; these tests show it
-gives the stage's numbers (zones, points, fit, tooth space, backlash map and statistics) and that
-the new quantities (continuous minimum gap, tip clearance, root land, tip thickness) agree with
-independent computations (dense sampling, shapely distances, ``meshing.fs_geometry``).
+``conjugate/design_eval.py`` runs the conjugate and profile stages' functions and computes the backlash
+over the engagement sector; these tests show it gives the stages' numbers (zones, fit, backlash
+statistics) on the case's rounded tooth, with and without ``cs_profile.offset``, that the sector's
+backlash map is the stage's, and that the new quantities (continuous minimum gap, tip clearance, root
+land, tip thickness) agree with independent computations (dense sampling, shapely distances,
+``meshing.fs_geometry``).
 """
 from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from conjugate.arcfit import _SCALE, UM, _deviation, _fd_jac
 from conjugate.backlash import fs_tooth_pieces, statistics, tooth_poses
 from conjugate.backlash_sector import (SectorGap, engaged_backlash, lattice_step_deg, quarter_check,
                                        two_space_pieces)
 from conjugate.cs_profile import build_profile
-from conjugate.design_eval import EvalSettings, deviation_jacobian, evaluate, fast_fit
+from conjugate.design_eval import EvalSettings, evaluate
 from conjugate.distance import Chain, chain_gap
-from conjugate.fastkin import TabulatedEllipse, precise_kinematics, solve_precise
+from conjugate.fastkin import TabulatedEllipse, precise_kinematics
 from conjugate.kinematics import Ellipse
 from conjugate.manufacture import ToothBlank
-from conjugate.solver import solve_flank
 
 @pytest.fixture(scope="module")
 def case160(case160_sharp):
@@ -52,40 +53,62 @@ def test_tabulated_arc_length(case160):
     assert t.arc_length(np.array([2.0]))[0] == e.arc_length(np.array([2.0]))[0]
 
 
-def test_fast_solver_equals_solver(case160):
-    """The fast precise solver at the case's grids gives the solver's zones and points: bounds within
-    1e-7° (both locate them to 1e-8°, zone_tol_deg·1e-2, on functions equal to round-off), points
-    within 1e-9 mm."""
-    b0, z0 = solve_flank(case160, "precise")
-    b1, z1, _, _ = solve_precise(case160)
-    assert len(z0) == len(z1) == 2
-    for a, b in zip(z0, z1):
-        assert a.ends == b.ends
-        assert max(abs(math.degrees(u - v)) for u, v in zip(a.x, b.x)) < 1e-7
-    q0 = np.concatenate([b.q[b.valid] for b in b0])
-    q1 = np.concatenate([b.q[b.valid] for b in b1])
-    assert q0.shape == q1.shape
-    assert np.abs(q0 - q1).max() < 1e-9
+@pytest.fixture(scope="module")
+def rounded_stages():
+    """dca160's own rounded tooth (tip round 0.03 mm, root fillet 0.02 mm) through the conjugate, profile
+    and backlash stages' functions (``solver.solve``, ``cs_profile.fit_input`` + ``build_profile``,
+    ``backlash_stage.run_design``), without and with a CS flank offset of 0.005·m. The backlash map at
+    1° WG steps (lattice 0.1125° for 160/162) keeps the stage cheap; the comparison needs only the
+    same lattice on both sides."""
+    from casefile import load_case
+    from conjugate.backlash_stage import run_design
+    from conjugate.cs_profile import fit_input
+    from conjugate.solver import solve
+
+    base = load_case(Path(__file__).resolve().parent.parent / "cases" / "dca160.toml")
+    base = dataclasses.replace(base, backlash=dataclasses.replace(base.backlash, step_deg=1.0))
+    assert base.dca.tip_round > 0 and base.dca.root_fillet > 0
+    res = solve(base, "precise")
+    zones = [tuple(z.phi1_deg) for z in res.zones if z.flank == "right"]
+    out = {}
+    for delta in (0.0, 0.005 * base.gear.m):
+        case = dataclasses.replace(base, cs_profile=dataclasses.replace(base.cs_profile, offset=delta))
+        fr, ts = build_profile(case, "precise", *fit_input(res))
+        _, quarters, _ = run_design(case, ts, zones)
+        out[delta] = (case, zones, fr, quarters["axis0_plus"])
+    return out
 
 
-def test_deviation_jacobian(precise_design):
-    """Closed-form Jacobian of the signed deviation against central differences (1e-6 µm/µm)."""
-    q, fr, _ = precise_design
-    v = fr.fit.vector()
-    Ja = deviation_jacobian(v, q) * (_SCALE / UM)
-    Jf = _fd_jac(lambda z: _deviation(v + z * _SCALE, q) / UM, np.zeros(6))
-    assert np.abs(Ja - Jf).max() < 1e-6
-
-
-def test_fast_fit_equals_profile_stage(case160, solutions, precise_design):
-    """Gauss–Newton clearance fit = the profile stage's SLSQP fit: parameters within 1e-4 µm,
-    deviations within 1e-4 µm (SLSQP stops at ftol 1e-12 on the squared µm residual), no point cut."""
-    q, fr, _ = precise_design
-    res = solutions["precise"]
-    ff = fast_fit(case160, res.kinematics, res.flank, q)
-    assert np.abs(ff.fit.vector() - fr.fit.vector()).max() / 1e-3 < 1e-4
-    assert np.abs(ff.deviation_um - fr.deviation_um).max() < 1e-4
-    assert ff.deviation_um.min() > -1e-6
+@pytest.mark.parametrize("which", ["no offset", "offset"])
+def test_evaluation_equals_the_stages_on_the_rounded_tooth(rounded_stages, which):
+    """The optimiser's evaluation of the rounded tooth at the case's grids gives the stages' zones
+    (1e-9°), fit radii and parameters (1e-9 mm: the same fit, continuous clearance, keep-out paths and
+    offset), and engaged backlash statistics at the stage's lattice (1e-6 µm; the sector's tabulated arc
+    length moves a pose by ≤ 1e-11 mm, measured 3e-9 µm) with the stage's pair counts (each φ met
+    gcd(zc, 360/step) times by the stage's tooth × WG grid)."""
+    delta = sorted(rounded_stages)[0 if which == "no offset" else 1]
+    case, zones, fr, ref = rounded_stages[delta]
+    cj, bl = case.conjugate, case.backlash
+    st = EvalSettings(n_flank=cj.n_flank, n_wg=cj.n_wg, zone_tol_deg=cj.zone_tol_deg,
+                      backlash_spacing_deg=lattice_step_deg(case.gear.zf, case.gear.zc, bl.step_deg),
+                      root_fillet_max=case.dca.root_fillet, min_root_land=0.0, tip_round=case.dca.tip_round)
+    ev = evaluate(case, st)
+    assert ev.ok, ev.error
+    assert ev.mfg["root_fillet_mm"] == case.dca.root_fillet     # the stage's tooth is the one evaluated
+    assert len(ev.zones_phi1_deg) == len(zones) == 2
+    assert np.abs(np.array(ev.zones_phi1_deg) - np.array(zones)).max() <= 1e-9
+    assert abs(ev.fit["rho_concave_mm"] - fr.fit.rho_c) <= 1e-9
+    assert abs(ev.fit["rho_convex_mm"] - fr.fit.rho_v) <= 1e-9
+    assert np.abs(np.array(ev.fit["vector"]) - fr.fit.vector()).max() <= 1e-9
+    assert abs(ev.fit["deviation_max_um"] - fr.max_um) <= 1e-6
+    for k in ("mean_um", "max_um", "min_um", "std_um"):
+        assert abs(ev.backlash[k] - ref[k]) <= 1e-6, (k, ev.backlash[k], ref[k])
+    times = math.gcd(case.gear.zc, int(round(360.0 / bl.step_deg)))
+    assert ev.backlash["n_pairs"] * times == ref["n_pairs"]
+    assert ev.backlash["n_contact"] * times == ref["n_contact"]
+    if delta > 0:   # the offset fit is the fit without offset moved by delta along its normal
+        _, _, fr0, _ = rounded_stages[0.0]
+        assert np.abs(np.array(ev.fit["vector"]) - fr0.fit.offset(delta).vector()).max() <= 1e-12
 
 
 @pytest.fixture(scope="module")

@@ -124,14 +124,30 @@ def test_dca_mfg_geometry_independently(mfg):
 
 
 def test_interference_and_tip_round_checks_are_live(mfg):
-    """The checks whose limit is not a key: a plain least-squares CS fit (which crosses the conjugate
-    points) is caught as interference by the continuous check; a tip round too large to fit is caught."""
+    """The checks whose limit is not a key. Interference: the plain least-squares chain of dca_mfg's
+    points cuts some of them (negative deviation), and the evaluation's continuous check on that chain
+    finds the overlap and the constraint rejects it; the "lsq" design the stages build from it (moved
+    clear by its deepest cut, ``cs_profile.build_profile``) is accepted. A tip round too large to fit
+    is caught."""
+    from conjugate.cs_profile import build_profile, fit_input
+    from conjugate.design_eval import as_designed, backlash_step
+    from conjugate.solver import solve
+    from conjugate.toothspace import CSToothSpace
+
     case, problem, ev = mfg
-    o, m = case.optimise, case.gear.m
+    o, m, st = case.optimise, case.gear.m, problem.settings
     lsq = dataclasses.replace(case, cs_profile=dataclasses.replace(case.cs_profile, fit="lsq"))
-    ev_lsq = evaluate(lsq, problem.settings).to_dict()
-    assert ev_lsq["ok"] and ev_lsq["min_gap_um"] < -o.max_interference_um
-    assert constraints(ev_lsq, o, m)["min_gap_um"]["violation"] > 0
+    ev_lsq = evaluate(lsq, st).to_dict()
+    assert ev_lsq["ok"] and constraints(ev_lsq, o, m)["min_gap_um"]["violation"] == 0
+    designed = as_designed(lsq, st, ev_lsq["mfg"]["root_fillet_mm"])
+    grids = dataclasses.replace(designed.conjugate, n_flank=st.n_flank, n_wg=st.n_wg, zone_tol_deg=st.zone_tol_deg)
+    fr, _ = build_profile(designed, "precise", *fit_input(solve(dataclasses.replace(designed, conjugate=grids),
+                                                                "precise")))
+    assert fr.lsq_deviation_um.min() < -o.max_interference_um       # the plain chain cuts conjugate points
+    plain = CSToothSpace.from_case(designed, fr.lsq, "precise")
+    _, qc = backlash_step(designed, plain, ev_lsq["zones_phi1_deg"], st, ev_lsq["mfg"]["root_fillet_mm"])
+    assert qc.min_um <= fr.lsq_deviation_um.min() + 1e-6               # the check finds at least that cut
+    assert constraints({**ev_lsq, "min_gap_um": qc.min_um}, o, m)["min_gap_um"]["violation"] > 0
     big = manufacturability(case, dataclasses.replace(problem.settings, tip_round=0.6))
     ev_big = {**ev, "mfg": big}
     c = constraints(ev_big, dataclasses.replace(o, tip_round=0.6), m)
