@@ -1,7 +1,8 @@
 """fem/tips.py: the tip-zone split of the pair contacts, on synthetic facets with known answers."""
 import numpy as np
 
-from fem.tips import TIP_RESOLVED_FACETS, tip_zones
+from fem.resolution import RESOLVED_FACETS, contact_zones
+from fem.tips import tip_zones
 
 
 def _facets(x0: float, n: int, h: float):
@@ -29,8 +30,9 @@ def test_split_counts_forces_and_flags_unresolved_tips():
     assert np.allclose(out["pair_tip_min_facet_um"], [0.2, 5.0])
     assert out["tip_contacts"] == 2 and out["tip_contacts_unresolved"] == [1]
     assert out["tip_force_unresolved_N"] == 2.0
-    # the threshold itself: a tip zone of exactly TIP_RESOLVED_FACETS facets is resolved, one fewer is not
-    for n, unresolved in ((TIP_RESOLVED_FACETS, []), (TIP_RESOLVED_FACETS - 1, [0])):
+    # the threshold is the contact zones' rule (fem/resolution.py, checked on contact_zones below): a tip
+    # zone of exactly RESOLVED_FACETS facets is resolved, one fewer is not
+    for n, unresolved in ((RESOLVED_FACETS, []), (RESOLVED_FACETS - 1, [0])):
         mm, ll = _facets(-0.002, n, 0.0002)
         ff = np.full(n, 1.0)
         o = tip_zones(mm, ll, ff > 0, ff, np.zeros(n, int), tips[:1], 0.012, np.array([ff.sum()]))
@@ -48,8 +50,6 @@ def test_contact_zones_split_by_connectivity_and_flag_the_thin_ones():
     although its pair has 14 touching facets in all), 1 facet of 0.01 N (< 1 % of the largest
     pair force: not a zone), and 2 facets of tooth 7 (1 N, unresolved). Touching facets that
     share no vertex are separate zones even when consecutive in the arrays."""
-    from fem.resolution import RESOLVED_FACETS, contact_zones
-
     n = 40
     vertices = np.stack([np.arange(n), np.arange(n) + 1])
     touching = np.zeros(n, bool)
@@ -63,7 +63,13 @@ def test_contact_zones_split_by_connectivity_and_flag_the_thin_ones():
     mid = np.stack([0.001 * np.arange(n), np.full(n, 25.0)])
     pair = np.bincount(tooth, weights=force, minlength=8)
     out = contact_zones(vertices, touching, force, tooth, mid, pair)
-    assert RESOLVED_FACETS == TIP_RESOLVED_FACETS   # one rule for tips and zones (fem/tips.py imports it)
+    # the threshold, as for the tip zones above: a run of exactly RESOLVED_FACETS facets is resolved, one
+    # fewer is not
+    for k, n_bad in ((RESOLVED_FACETS, 0), (RESOLVED_FACETS - 1, 1)):
+        run = np.arange(n) < k
+        o = contact_zones(vertices, run, np.where(run, 1.0, 0.0), np.full(n, 3), mid,
+                          np.bincount(np.full(n, 3), weights=np.where(run, 1.0, 0.0), minlength=8))
+        assert o["contact_zones"] == 1 and len(o["contact_zones_unresolved"]) == n_bad, k
     assert out["contact_zones"] == 3
     bad = out["contact_zones_unresolved"]
     assert [(z["tooth"], z["facets"]) for z in bad] == [(3, 2), (7, 2)]          # largest force first
