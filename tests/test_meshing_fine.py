@@ -1,25 +1,46 @@
-"""The fine level meets the quality thresholds and the area tolerance (slow: ~40 s)."""
+"""The fine level meets the quality thresholds and the area tolerance, and is finer than the default
+by what its sizes imply (slow: meshes both levels, ~1.5 min)."""
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import pytest
 
 from casefile import load_case
 from meshing.build import mesh_design
+from meshing.sizes import LEVELS
 
 from cs_fixture import fixture_tooth_space
 
 CASE = Path(__file__).resolve().parent.parent / "cases" / "dca160.toml"
 
 
+def size_ratio() -> float:
+    """The largest ratio of a fine size to the default's over every size of the levels (lengths as they
+    are, the sagitta through the arc size √(8ρ·sag), element counts inverted): 0.8 (h_cam)."""
+    f, d = LEVELS["fine"], LEVELS["default"]
+    r = [f[k] / d[k] for k in ("h_flank", "h_tooth", "h_cs_max", "h_cam", "h_patch", "h_tip", "h_flank_core")]
+    return max(r + [math.sqrt(f["sag_um"] / d["sag_um"]), d["fillet_div"] / f["fillet_div"],
+                    d["rim_div"] / f["rim_div"]])
+
+
 @pytest.mark.slow
 def test_fine_level_quality(tmp_path):
+    """Quality and areas at fine; and its FS and CS have at least 0.96/r² times the default's elements:
+    a mesh following a size field h has ≈ ∫ dA / (c·h²) elements, and every fine size is at most r times
+    the default's (:func:`size_ratio`), so the count grows by ≥ 1/r² (1.56) up to the growth layers,
+    whose rate the levels share; 4 % is left for the mesher's rounding. (The FS and CS together,
+    measured: 1.86×.) The cam, meshed at h_cam alone (the ratio r itself), has no margin to test."""
     case = load_case(CASE)
-    s = mesh_design(case, fixture_tooth_space(case), tmp_path, "fixture", "fine", pictures=False)
+    ts = fixture_tooth_space(case)
+    s = mesh_design(case, ts, tmp_path / "fine", "fixture", "fine", pictures=False)
+    d = mesh_design(case, ts, tmp_path / "default", "fixture", "default", pictures=False)
     for body, b in s["bodies"].items():
         assert b["min_angle_deg"] >= case.mesh.min_angle_deg, body
         assert b["max_aspect"] <= case.mesh.max_aspect, body
         assert abs(b["area_rel_error"]) <= 1e-4, body
     assert s["rim_min_elements"] >= 4
-    assert s["bodies"]["fs"]["elements"] > 1.5 * 88000      # finer than the default level
+    grow = 0.96 / size_ratio() ** 2
+    for body in ("fs", "cs"):
+        assert s["bodies"][body]["elements"] >= grow * d["bodies"][body]["elements"], body

@@ -174,9 +174,20 @@ def test_teeth_json(case, default_mesh):
 
 
 def test_pictures_written(default_mesh):
-    out = default_mesh[0]
-    for name in ("assembly.png", "closeup.png", "quality.json", "model.msh"):
-        assert (out / name).stat().st_size > 1000, name
+    """The pictures are images with something drawn (not one colour), and quality.json holds the element
+    count of each body of the model.msh the fixture loaded (counted from the mesh, not the summary)."""
+    import json
+
+    import matplotlib.image as mpimg
+
+    out, _, mesh, _ = default_mesh
+    for name in ("assembly.png", "closeup.png"):
+        img = mpimg.imread(out / name)
+        assert img.shape[0] >= 200 and img.shape[1] >= 200, name
+        assert len(np.unique(img[::7, ::7, :3].reshape(-1, 3), axis=0)) > 10, name
+    q = json.loads((out / "quality.json").read_text())
+    for body in ("fs", "cs", "cam"):
+        assert q["bodies"][body]["elements"] == len(mesh.subdomains[body]), body
     assert not list(out.glob(".*tmp*"))
 
 
