@@ -222,7 +222,7 @@ class FEA:
                        lambda v: v in ("auto", "off"), default="auto")
     kinematics: str = _f(str, "must be 'nonlinear' (large rotations, small strains: total Lagrangian, "
                          "Green–Lagrange strain, St Venant–Kirchhoff) or 'linear' (infinitesimal strain, "
-                         "kept for comparison: it misplaces the rim on the cam by µm)",
+                         "kept for comparison: it misplaces the rim on the cam by micrometres)",
                          lambda v: v in ("nonlinear", "linear"), default="nonlinear")
 
 

@@ -31,8 +31,7 @@ from scipy import optimize
 
 from .curves import Arc, Line
 from .dca import DCAFlank
-from .plane import circle_intersections, reversed_piece
-from .toothspace import short_arc
+from .plane import circle_intersections, reversed_piece, short_arc
 
 
 def _polar(p, O) -> float:

@@ -39,6 +39,15 @@ def rot(theta: float, xy) -> np.ndarray:
     return rotate(theta, np.asarray(xy, dtype=float))
 
 
+def short_arc(center, radius, p_from, p_to) -> Arc:
+    """The shorter arc of the circle (center, radius) from the direction of p_from to that of p_to."""
+    c = np.asarray(center, dtype=float)
+    a0 = math.atan2(p_from[1] - c[1], p_from[0] - c[0])
+    d = math.atan2(p_to[1] - c[1], p_to[0] - c[0]) - a0
+    a1 = a0 + (d + math.pi) % (2 * math.pi) - math.pi
+    return Arc((float(c[0]), float(c[1])), float(radius), a0, a1)
+
+
 def reversed_piece(pc: Piece) -> Piece:
     """The same piece run the other way."""
     if isinstance(pc, Line):

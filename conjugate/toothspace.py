@@ -26,7 +26,7 @@ import numpy as np
 
 from .arcfit import FlankFit
 from .curves import Arc, Line, Piece
-from .plane import fillet_between, reversed_piece
+from .plane import fillet_between, reversed_piece, short_arc
 
 PIECE_NAMES_RIGHT = ("bottom_fillet", "concave", "line", "convex", "tip_fillet", "tip")
 
@@ -37,14 +37,6 @@ def _wrap(a):
 
 def _ang(v) -> float:
     return math.atan2(v[1], v[0])
-
-
-def short_arc(center, radius, p_from, p_to) -> Arc:
-    """The shorter arc of the circle (center, radius) from the direction of p_from to that of p_to."""
-    c = np.asarray(center, dtype=float)
-    a0 = _ang(np.asarray(p_from) - c)
-    a1 = a0 + float(_wrap(_ang(np.asarray(p_to) - c) - a0))
-    return Arc((float(c[0]), float(c[1])), float(radius), a0, a1)
 
 
 def tangent_at(pc: Piece, end: int) -> np.ndarray:

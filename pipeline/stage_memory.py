@@ -38,18 +38,32 @@ OTHER_CASES = ("dca160_cosine", "dca160_fourarc", "dca_mfg", "dca160@sharp")
 STEPS = (0.25, 0.1, 0.05, 0.025)
 
 
+# A child forked from a large process inherits that process's high-water mark (the kernel copies it
+# with the address space and keeps it across exec), so ``cmd`` is run as the grandchild of a small
+# Python reporter: forked from the reporter (≈ 10 MB), its peak is its own, and the reporter hands
+# on the grandchild's ru_maxrss from os.wait4.
+_REPORTER = ("import os, sys\n"
+             "pid = os.fork()\n"
+             "if pid == 0:\n"
+             "    os.execvp(sys.argv[2], sys.argv[2:])\n"
+             "_, status, usage = os.wait4(pid, 0)\n"
+             "open(sys.argv[1], 'w').write(str(usage.ru_maxrss))\n"
+             "sys.exit(os.waitstatus_to_exitcode(status))\n")
+
+
 def peak_rss(cmd: list[str]) -> tuple[float, float]:
-    """Run ``cmd`` (repository root as cwd); its (wall time s, peak RSS in MB = 10⁶ bytes). Raises on failure."""
-    with tempfile.TemporaryFile() as err:
+    """Run ``cmd`` (repository root as cwd); its (wall time s, peak RSS in MB = 10⁶ bytes). Raises on
+    failure. The peak is the command's own, whatever the caller's size (``_REPORTER``)."""
+    with tempfile.TemporaryFile() as err, tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "maxrss"
         t0 = time.perf_counter()
-        p = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=err)
-        _, status, usage = os.wait4(p.pid, 0)
-        p.returncode = os.waitstatus_to_exitcode(status)
+        p = subprocess.run([sys.executable, "-c", _REPORTER, str(out), *cmd], cwd=ROOT,
+                           stdout=subprocess.DEVNULL, stderr=err)
         dt = time.perf_counter() - t0
         if p.returncode:
             err.seek(0)
             raise RuntimeError(f"{' '.join(cmd)} failed ({p.returncode}): {err.read().decode()[-2000:]}")
-    return dt, usage.ru_maxrss * 1024 / 1e6     # Linux: ru_maxrss in KiB
+        return dt, int(out.read_text()) * 1024 / 1e6     # Linux: ru_maxrss in KiB
 
 
 def _variant(name: str, overrides: dict, out: Path) -> Path:

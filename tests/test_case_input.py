@@ -284,13 +284,18 @@ def test_memory_exhausting_sizes_are_refused_with_the_estimate():
 def test_the_memory_instrument_measures_a_known_allocation():
     """pipeline.stage_memory (the bench behind the model: ``python -m pipeline.stage_memory``) reads a
     child's peak RSS: a child that fills 300 MiB peaks at that plus the interpreter (≈ 10 MB), and
-    its fitted line through exact points is exact."""
+    its fitted line through exact points is exact. The caller holds 400 MiB more than the child
+    needs: a child forked straight from it would inherit that high-water mark (the kernel keeps it
+    across exec), so the reading must be the child's own."""
     import sys
 
     from pipeline.stage_memory import fit_line, peak_rss
 
+    ballast = bytearray(700 * 2**20)
+    ballast[::4096] = b"x" * len(ballast[::4096])
     _, mb = peak_rss([sys.executable, "-c", "b = bytearray(300 * 2**20); b[::4096] = b'x' * len(b[::4096])"])
     assert 300 * 2**20 / 1e6 <= mb <= 300 * 2**20 / 1e6 + 60, mb
+    del ballast
     a, b = fit_line([1.0, 2.0, 4.0], [3.5, 4.0, 5.0])
     assert (a, b) == pytest.approx((3.0, 0.5), abs=1e-12)
 
