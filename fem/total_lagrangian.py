@@ -222,20 +222,6 @@ class TotalLagrangian:
             out[2, o] = Jinv * (A00 * F10 + A01 * F11)
         return out
 
-    def max_displacement_gradient(self, u: np.ndarray, elements: np.ndarray | None = None) -> float:
-        """max |H_cj| over the quadrature points of ``elements`` (all by default): the size of the
-        rotations and strains the linear model would treat as infinitesimal."""
-        m = 0.0
-        if elements is None:
-            blocks = self._chunks(0, self.ne)
-        else:
-            pos = self._storage(elements)
-            blocks = (pos[s:s + CHUNK] for s in range(0, pos.size, CHUNK))
-        for e in blocks:
-            m = max(m, float(np.abs(self._gradients(u, e, self._block(e))).max(initial=0.0)))
-        return m
-
-    # ------------------------------------------------------------------ the q-space tangent
     def bind(self, T: sparse.csr_matrix, size: int | None = None) -> None:
         """Prepare :meth:`tangent_upper` for the DOF map u = T q (T: one entry at most per row on
         the DOFs of the tangent elements, as ties, free DOFs and rigid rings give). The upper
