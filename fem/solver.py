@@ -147,6 +147,7 @@ class Problem:
         self._factored_active = None  # active contact nodes of the tangent last factorised
         self._last_states = None      # (u, pair key, states) of the last contact evaluation
         self._el_tangent = None       # UpperPart: the nonlinear bodies' tangent at the last assembled state
+        self._tangent_due = False     # the next iteration reassembles the elastic tangent (see _elastic_part)
         if self.elastic is not None:
             self.elastic.bind(self.dofmap.T, self.dofmap.nq - len(self.dofmap.extra))
             self.stats.update({"tangent_assemblies": 0, "tangent_time_s": 0.0, "internal_force_time_s": 0.0})
@@ -267,15 +268,20 @@ class Problem:
     TANGENT_CONTRACTION = 0.2
 
     def _elastic_part(self) -> UpperPart | None:
-        """The nonlinear bodies' tangent for this Newton iteration: reassembled at the current u
-        when the linear solver is about to factorise anyway (no factor, or the active set moved),
-        else the one the kept factor holds, so that operator and factor agree (a modified Newton
-        step on the elastic part; the residual is always the exact one, so the solution does not
-        depend on the choice, only the iteration count: see docs/fem.md)."""
+        """The nonlinear bodies' tangent for this Newton iteration: the one last assembled, which
+        the kept factor holds, so that operator and factor agree; reassembled at the current u
+        only when there is none yet or the last iteration contracted slowly (``_tangent_due``,
+        set with the refactorisation it triggers). A contact active set that moves brings a new
+        factorisation with the same elastic tangent: a modified Newton step on the elastic part.
+        The residual is always the exact one, so the solution does not depend on the choice,
+        only the iteration count. Measured on the coarse dca160 (precise design): 11 tangent
+        assemblies instead of 27 (one per factorisation), the same 30 Newton iterations, every
+        metric equal to 1e-9 relative (CHANGELOG.md)."""
         if self.elastic is None:
             return None
-        if self._el_tangent is None or self.lin.lu is None or self.lin.refresh_next:
+        if self._el_tangent is None or self._tangent_due:
             self.elastic_tangent(self.u())
+        self._tangent_due = False
         return self._el_tangent
 
     def elastic_tangent(self, u: np.ndarray) -> UpperPart | None:
@@ -378,6 +384,7 @@ class Problem:
             self._refresh_if_active_set_moved(act)
             if self.elastic is not None and len(mine) >= 2 and mine[-1] > self.TANGENT_CONTRACTION * mine[-2]:
                 self.lin.refresh_next = True    # slow contraction: a fresh elastic tangent (and factor)
+                self._tangent_due = True
             Ael = self._elastic_part()
             nfac = self.lin.stats["factorizations"]
             t0 = time.perf_counter()
