@@ -40,8 +40,8 @@ STAGES: tuple[Stage, ...] = (
           doc="CS arc fit, tooth space, DXF"),
     Stage("backlash", "conjugate.backlash_stage", ("backlash.json",), ("profile",),
           doc="no-load backlash through the WG cycle"),
-    Stage("mesh", "meshing", ("mesh/model.msh", "mesh/quality.json"), ("profile",),
-          doc="gmsh meshes of FS, CS, cam"),
+    Stage("mesh", "meshing", ("mesh/model.msh", "mesh/quality.json"), ("profile",), per_method=True,
+          doc="gmsh meshes of FS, CS, cam, the designs in parallel"),
     Stage("fea", "fem", ("fea/summary.json",), ("mesh",), per_method=True,
           doc="contact FEA, the designs in parallel"),
 )
