@@ -332,9 +332,8 @@ class GearFEA:
     def metrics(self, torque_nmm: float) -> tuple[dict, dict]:
         """Every metric of fea_model.md for the current state; and the nodal fields for export."""
         t0 = time.perf_counter()
-        case, model, pr = self.case, self.model, self.problem
+        model, pr = self.model, self.problem
         flanks = self._sync_whole_flanks()
-        zf = case.gear.zf
         u = pr.u()
         if self._projection is None:
             self._projection = L2Projection(model)
@@ -343,10 +342,35 @@ class GearFEA:
         vm = von_mises(S)
         s1, s2 = principal(S)
         X = model.node_coords()
-        nodes_fs, nodes_cs = model.body_nodes("fs"), model.body_nodes("cs")
         d = model.node_dofs(np.arange(X.shape[1]))
         U = np.stack([u[d[0]], u[d[1]]])
-        out = {}
+        out = self._von_mises_maxima(vm)
+        out["root_fillet"] = self._root_fillets(S)
+        st_cam, st_fl = self.cam.evaluate(u), flanks.evaluate(u)
+        out["contact"], Fq, ft, loaded = self._contact_metrics(flanks, st_cam, st_fl, torque_nmm)
+        out.update(stress_maxima.fea_summary(self.case, model, self.materials, u, flanks.slave.X[:, 2],
+                                             flanks.slave.length, st_fl.p, Fq.sum(axis=1), ft,
+                                             flanks.master.X, np.flatnonzero(loaded), stress_q=sq))
+        out["tip_clearance_minor_axis"] = self.tip_clearance(u)
+        th = float(pr.q[self.theta_col])
+        out["theta_cs_rad"] = th
+        out["torsional_stiffness_Nmm_per_rad"] = (torque_nmm / th) if (torque_nmm and th) else None
+        out["reactions"] = self._reactions(X, d, th)
+        out["max_displacement_mm"] = float(np.hypot(*U).max())
+        self.timings["metrics_s"] = time.perf_counter() - t0
+        pn = np.zeros(X.shape[1])
+        self._nodal_pressure(st_cam, self.cam, pn)
+        self._nodal_pressure(st_fl, flanks, pn)
+        fields = {"U": U, "S": S, "vm": vm, "s1": s1, "s2": s2, "pressure": pn,
+                  "flank_state": st_fl, "cam_state": st_cam}
+        return out, fields
+
+    def _von_mises_maxima(self, vm: np.ndarray) -> dict:
+        """The largest nodal von Mises stress (MPa) of the FS (with its tooth) and of the CS
+        (None for a rigid CS), with its position (mm, polar angle from +Y)."""
+        model, zf = self.model, self.case.gear.zf
+        X = model.node_coords()
+        nodes_fs, nodes_cs = model.body_nodes("fs"), model.body_nodes("cs")
 
         def vm_max(nodes):
             i = nodes[np.argmax(vm[nodes])]
@@ -354,26 +378,32 @@ class GearFEA:
                     "angle_deg": float(np.degrees(np.arctan2(X[0, i], X[1, i]))),
                     "r_mm": float(np.hypot(*X[:, i]))}
 
-        out["fs_max_von_mises"] = vm_max(nodes_fs)
+        out = {"fs_max_von_mises": vm_max(nodes_fs)}
         out["fs_max_von_mises"]["tooth"] = int(tooth_index(X[:, [nodes_fs[np.argmax(vm[nodes_fs])]]], zf)[0])
         out["cs_max_von_mises"] = vm_max(nodes_cs) if self.case.fea.cs_model == "elastic" else None
-        # root fillets per FS tooth: the max along each fillet (the P2 trace of the recovered
-        # stress sampled between the nodes, FILLET_SAMPLES per facet), not only at its nodes
-        ff = model.facets["fs_root_fillets"]
-        Sf, xf = facet_trace(model, S, ff, FILLET_SAMPLES)
+        return out
+
+    def _root_fillets(self, S: np.ndarray) -> dict:
+        """Per FS tooth, the largest σ1 and von Mises stress (MPa) along its root fillets: the P2
+        trace of the recovered stress S sampled between the nodes (FILLET_SAMPLES per facet), not
+        only at its nodes."""
+        model, zf = self.model, self.case.gear.zf
+        Sf, xf = facet_trace(model, S, model.facets["fs_root_fillets"], FILLET_SAMPLES)
         s1f, vmf = principal(Sf)[0].max(axis=1), von_mises(Sf).max(axis=1)
         tk = tooth_index(xf[:, :, FILLET_SAMPLES // 2], zf)
         root_s1 = np.full(zf, -np.inf)
         root_vm = np.zeros(zf)
         np.maximum.at(root_s1, tk, s1f)
         np.maximum.at(root_vm, tk, vmf)
-        out["root_fillet"] = {"max_principal_MPa": root_s1.tolist(), "von_mises_MPa": root_vm.tolist()}
-        # contacts
-        st_cam = self.cam.evaluate(u)
-        st_fl = flanks.evaluate(u)
-        w = flanks.w
-        Fq = w * st_fl.p                                  # (nf, nq) normal force (N)
-        ft = tooth_index(flanks.slave.X[:, 2], zf)   # FS tooth of each slave facet
+        return {"max_principal_MPa": root_s1.tolist(), "von_mises_MPa": root_vm.tolist()}
+
+    def _contact_metrics(self, flanks: ContactPair, st_cam, st_fl, torque_nmm: float):
+        """The contact metrics (N, MPa, N·mm) of the tooth pairs and the cam, and the arrays the
+        stress summary reads: (metrics, point forces Fq (nf, nq) N, FS tooth of each slave facet,
+        loaded-pair mask)."""
+        zf = self.case.gear.zf
+        Fq = flanks.w * st_fl.p                           # (nf, nq) normal force (N)
+        ft = tooth_index(flanks.slave.X[:, 2], zf)       # FS tooth of each slave facet
         force = np.bincount(ft, weights=Fq.sum(axis=1), minlength=zf)
         peak = np.zeros(zf)
         np.maximum.at(peak, np.repeat(ft, Fq.shape[1]), st_fl.p.ravel())
@@ -388,7 +418,7 @@ class GearFEA:
         # (= minus their moment on the CS, which balances the torque T applied to the CS ring)
         fx, fy = Fq * st_fl.normal[0], Fq * st_fl.normal[1]
         m_teeth = float(np.sum(st_fl.x[0] * fy - st_fl.x[1] * fx))
-        out["contact"] = {
+        out = {
             "pair_force_N": force.tolist(), "pair_peak_pressure_MPa": peak.tolist(),
             "pair_contact_facets": n_facets.tolist(),
             "load_share": share.tolist(), "loaded_pairs": int(loaded.sum()),
@@ -411,30 +441,21 @@ class GearFEA:
             "backlash_closed_rad": self.backlash_closed_rad,   # CS rotated to first contact before the torque
             **self._tip_hertz(force),
             **self._tip_zones(st_fl, Fq, ft, force),
-            **contact_zones(model.mesh.facets[:, flanks.slave.facets], st_fl.p.max(axis=1) > 0,
+            **contact_zones(self.model.mesh.facets[:, flanks.slave.facets], st_fl.p.max(axis=1) > 0,
                             Fq.sum(axis=1), ft, flanks.slave.X[:, 2], force),
         }
-        out.update(stress_maxima.fea_summary(case, model, self.materials, u, flanks.slave.X[:, 2],
-                                             flanks.slave.length, st_fl.p, Fq.sum(axis=1), ft,
-                                             flanks.master.X, np.flatnonzero(loaded), stress_q=sq))
-        out["tip_clearance_minor_axis"] = self.tip_clearance(u)
-        th = float(pr.q[self.theta_col])
-        out["theta_cs_rad"] = th
-        out["torsional_stiffness_Nmm_per_rad"] = (torque_nmm / th) if (torque_nmm and th) else None
+        return out, Fq, ft, loaded
+
+    def _reactions(self, X: np.ndarray, d: np.ndarray, theta: float) -> dict:
+        """The constraint reactions: the FS bore's resultant force (N) and moment (N·mm) of the
+        multiplier rows and ties, every row's generalised reaction, and the θ_cs spring's moment."""
+        pr = self.problem
         rv = pr.constraint_reaction_vector()
         rx, ry = rv[d[0]], rv[d[1]]
-        out["reactions"] = {"fs_bore_force_x_N": float(rx.sum()), "fs_bore_force_y_N": float(ry.sum()),
-                            "fs_bore_moment_Nmm": float(np.sum(X[0] * ry - X[1] * rx)),
-                            "rows": pr.reaction_rows()}
-        out["reactions"]["theta_spring_Nmm"] = float(pr.q_springs.get(self.theta_col, 0.0) * th)
-        out["max_displacement_mm"] = float(np.hypot(*U).max())
-        self.timings["metrics_s"] = time.perf_counter() - t0
-        pn = np.zeros(X.shape[1])
-        self._nodal_pressure(st_cam, self.cam, pn)
-        self._nodal_pressure(st_fl, flanks, pn)
-        fields = {"U": U, "S": S, "vm": vm, "s1": s1, "s2": s2, "pressure": pn,
-                  "flank_state": st_fl, "cam_state": st_cam}
-        return out, fields
+        return {"fs_bore_force_x_N": float(rx.sum()), "fs_bore_force_y_N": float(ry.sum()),
+                "fs_bore_moment_Nmm": float(np.sum(X[0] * ry - X[1] * rx)),
+                "rows": pr.reaction_rows(),
+                "theta_spring_Nmm": float(pr.q_springs.get(self.theta_col, 0.0) * theta)}
 
     def _tip_hertz(self, force: np.ndarray) -> dict:
         """Hertz line contact of each pair's force on the FS tip round (plane stress, CS flank

@@ -100,6 +100,45 @@ def flank_pressure(path: Path, gear, fields: dict, tooth: int, title: str) -> Pa
     return save_figure(fig, path)
 
 
+def _pair_window(model, fields: dict, metrics: dict, zf: int, teeth_each_side: int, scale: float):
+    """The view of :func:`von_mises_pair`: the most loaded tooth k, the pair forces, the vertices
+    turned so that tooth k's axis is vertical (deformed shape, displacements × ``scale``), the
+    window's half-width along the pitch, the elements wholly inside it, the contacts in it
+    [(position, contact half-width, pair record)] and the circles' pad (mm). The window spans
+    teeth_each_side + ½ pitches each side and, radially, from 3.8 modules inside the pitch circle
+    (the rim's bore) to 2.8 outside (the CS tooth roots), the module taken as 2·r_p/zf with r_p
+    the median nodal radius: the frame follows the gear, not one gear's millimetres."""
+    m = model.mesh
+    nv = m.nvertices
+    P = m.doflocs[:, :nv]
+    U = scale * fields["U"][:, :nv]
+    c = metrics.get("contact", {})
+    force = np.asarray(c.get("pair_force_N", [0.0]))
+    k = int(np.argmax(force)) if force.size and force.max() > 0 else 0
+    th = 2 * np.pi * k / zf
+    cth, sth = np.cos(th), np.sin(th)
+    rot = lambda v: np.stack([cth * v[0] - sth * v[1], sth * v[0] + cth * v[1]])  # noqa: E731
+    loc = rot(P + U)
+    cen = loc[:, m.t].mean(axis=1)
+    r_ref = np.hypot(*P[:, m.t].mean(axis=1))
+    r_p = float(np.median(np.hypot(*P)))
+    module = 2.0 * r_p / zf
+    half = (teeth_each_side + 0.5) * 2 * np.pi * r_p / zf
+    lo_r, hi_r = r_p - 3.8 * module, r_p + 2.8 * module
+    inside = (np.abs(cen[0]) < half) & (cen[1] > 0) & (r_ref > lo_r) & (r_ref < hi_r)
+    inside &= np.all(np.abs(loc[0][m.t]) < half, axis=0)
+    # contacts in the window, placed on the deformed shape (the nearest vertex's displacement)
+    marks = []
+    for pr in metrics.get("contact_pairs", {}).get("pairs", {}).values():
+        xy = np.asarray(pr["centroid_mm"])
+        j = int(np.argmin(np.hypot(P[0] - xy[0], P[1] - xy[1])))
+        q = rot(xy + U[:, j])
+        if abs(q[0]) < half and q[1] > 0 and lo_r < np.hypot(*xy) < hi_r:
+            b = 1e-3 * max(pr.get("half_width_um") or 0.0, np.nan_to_num(pr.get("hertz_half_width_um") or 0.0))
+            marks.append((q, b, pr))
+    return k, force, loc, half, inside, marks, 0.03 * module
+
+
 def von_mises_pair(path: Path, model, fields: dict, metrics: dict, title: str, zf: int,
                    teeth_each_side: int = 1, scale: float = 1.0, exclusion: float = 10.0) -> Path:
     """Von Mises (MPa) around the most loaded tooth pair, coloured on the FS body-stress scale.
@@ -116,39 +155,13 @@ def von_mises_pair(path: Path, model, fields: dict, metrics: dict, title: str, z
     from matplotlib.collections import LineCollection
 
     m = model.mesh
-    nv = m.nvertices
-    P = m.doflocs[:, :nv]
-    U = scale * fields["U"][:, :nv]
-    x = P + U
-    c = metrics.get("contact", {})
-    force = np.asarray(c.get("pair_force_N", [0.0]))
-    k = int(np.argmax(force)) if force.size and force.max() > 0 else 0
-    th = 2 * np.pi * k / zf
-    cth, sth = np.cos(th), np.sin(th)
-    rot = lambda v: np.stack([cth * v[0] - sth * v[1], sth * v[0] + cth * v[1]])  # noqa: E731
-    loc = rot(x)
-    cen = loc[:, m.t].mean(axis=1)
-    r_ref = np.hypot(*P[:, m.t].mean(axis=1))
-    r_p = float(np.median(np.hypot(*P)))
-    half = (teeth_each_side + 0.5) * 2 * np.pi * r_p / zf
-    lo_r, hi_r = r_p - 1.2, r_p + 0.9
-    inside = (np.abs(cen[0]) < half) & (cen[1] > 0) & (r_ref > lo_r) & (r_ref < hi_r)
-    inside &= np.all(np.abs(loc[0][m.t]) < half, axis=0)
-    vm = fields["vm"][:nv]
-    # contacts in the window, placed on the deformed shape (the nearest vertex's displacement)
-    marks = []
-    for tk, pr in metrics.get("contact_pairs", {}).get("pairs", {}).items():
-        xy = np.asarray(pr["centroid_mm"])
-        j = int(np.argmin(np.hypot(P[0] - xy[0], P[1] - xy[1])))
-        q = rot(xy + U[:, j])
-        if abs(q[0]) < half and q[1] > 0 and lo_r < np.hypot(*xy) < hi_r:
-            b = 1e-3 * max(pr.get("half_width_um") or 0.0, np.nan_to_num(pr.get("hertz_half_width_um") or 0.0))
-            marks.append((q, b, pr))
+    k, force, loc, half, inside, marks, pad = _pair_window(model, fields, metrics, zf, teeth_each_side, scale)
+    vm = fields["vm"][:m.nvertices]
     fs_el = inside & (model.body == model.body_names.index("fs"))
     nodes = np.unique(m.t[:, fs_el])
     keep = np.ones(nodes.size, bool)
     for q, b, _ in marks:
-        keep &= np.hypot(loc[0, nodes] - q[0], loc[1, nodes] - q[1]) >= exclusion * b + 0.01
+        keep &= np.hypot(loc[0, nodes] - q[0], loc[1, nodes] - q[1]) >= exclusion * b + pad
     vtop = float(vm[nodes[keep]].max()) if keep.any() else float(vm[nodes].max())
     tri = mtri.Triangulation(loc[0], loc[1], m.t[:, inside].T)
     cmap = plt.get_cmap("viridis").copy()
@@ -169,7 +182,7 @@ def von_mises_pair(path: Path, model, fields: dict, metrics: dict, title: str, z
         ax.add_collection(LineCollection(np.stack([loc[:, bnd[0]].T, loc[:, bnd[1]].T], axis=1), colors=col,
                                          linewidths=0.6))
     for q, b, pr in marks:
-        ax.add_patch(plt.Circle(q, exclusion * b + 0.01, fill=False, color="r", lw=0.6, ls="--"))
+        ax.add_patch(plt.Circle(q, exclusion * b + pad, fill=False, color="r", lw=0.6, ls="--"))
         ax.annotate(f"{pr['peak_pressure_MPa']:.0f} MPa, {pr['force_N']:.1f} N", q, xytext=(8, -14),
                     textcoords="offset points", color="r", fontsize=7)
     ax.set_aspect("equal")
