@@ -7,8 +7,9 @@ contact couplings of a step), so the ordering and symbolic factorisation are don
 Two backends, chosen once per process (:func:`backend`):
 
 - ``pardiso``: Intel MKL PARDISO called directly through ctypes (pypardiso only locates the MKL
-  runtime): symmetric positive definite mode (Cholesky, upper triangle), minimum-degree ordering
-  (phase 11 once per pattern), numeric factorisation (phase 22), solves (phase 33) with the 1-based
+  runtime): symmetric positive definite mode (Cholesky, upper triangle), METIS nested-dissection
+  ordering (``iparm[1] = 2``; phase 11 once per pattern, or with the last analysis's permutation
+  kept), numeric factorisation (phase 22), solves (phase 33) with the 1-based
   index arrays kept between calls. If a numeric factorisation finds a non-positive pivot the
   symmetric indefinite mode (Bunch-Kaufman, pivot perturbation 1e-8) is analysed and used instead.
 - ``superlu``: scipy's SuperLU in symmetric mode (minimum degree on AᵀA + A, no off-diagonal
@@ -149,8 +150,8 @@ class Cholesky:
         self._pt = np.zeros(64, dtype=np.int64)
         ip = np.zeros(64, dtype=np.int32)
         ip[0] = 1      # user-supplied iparm
-        ip[1] = 2      # METIS nested dissection (docs/fem.md: its numeric phase is ≈ 1.4–1.6× faster than
-        #                minimum degree on the gear meshes, its analysis ≈ 1.3–2× slower)
+        ip[1] = 2      # METIS nested dissection (against minimum degree on the gear meshes: a faster
+        #                numeric phase, a slower analysis; the measurement is in CHANGELOG.md)
         ip[17] = -1    # report the factor's nonzeros
         if keep:
             ip[4] = 1  # the permutation in perm (the last analysis's)

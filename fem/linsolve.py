@@ -4,8 +4,8 @@ The bulk is linear: between Newton iterations only the contact block of the tang
 between Uzawa updates nothing changes. So a factorisation of one tangent is kept and used as the
 preconditioner of GMRES on the current tangent; it is refreshed only when GMRES needs more than
 ``max_krylov`` iterations (or fails). SuperLU runs in symmetric mode (minimum degree on AᵀA+A, no
-off-diagonal pivoting), ~15× faster than its default partial pivoting for these matrices; MKL
-PARDISO's Cholesky is ~4× faster again (:mod:`fem.factor`). The ordering and symbolic analysis are
+off-diagonal pivoting), much faster than its default partial pivoting for these matrices; MKL
+PARDISO's Cholesky (METIS nested-dissection ordering) is faster again (:mod:`fem.factor`). The ordering and symbolic analysis are
 kept between factorisations (:class:`AnalysedPattern`): a tangent whose pattern lies inside the
 pattern already analysed (the union of the patterns met so far) is only refactorised numerically. With
 multiplier rows (saddle point) the stiffness block is stabilised and the constraints are solved by
@@ -214,11 +214,12 @@ class ReusedFactorSolver:
         (``extra`` lies inside A11).
 
         The border (last ``n_border`` rows/columns) holds the few dense unknowns: rigid-ring
-        rotations (a ring DOF couples to every node of its boundary, which wrecks a minimum-degree
-        ordering: 60 s instead of 7 s measured on dca160) and the multipliers of the mean-motion
+        rotations (a ring DOF couples to every node of its boundary, which wrecks a fill-reducing
+        ordering) and the multipliers of the mean-motion
         rows (zero diagonal). A11 may be singular (rigid modes held only by those rows), so three
         stabilising springs k per (ux, uy, rot) row triple make A11_reg = A11 + Sᵀ k S positive
-        definite; it is factorised once (symmetric mode, minimum degree). With B' = [B; −S],
+        definite; it is factorised once (:class:`fem.factor.Cholesky`: PARDISO with METIS
+        nested dissection, or SuperLU with minimum degree). With B' = [B; −S],
         D' = diag(D, I/k) and Y = [y; z] (z = k S x the spring forces), the exact solution is
 
             (D' − B' A11_reg⁻¹ B'ᵀ) Y = [r2; 0] − B' A11_reg⁻¹ r1,   x = A11_reg⁻¹ (r1 − B'ᵀ Y):

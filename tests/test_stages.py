@@ -47,6 +47,28 @@ def test_make_dry_run_runs_the_stages_in_order(tmp_path):
                      "pipeline.compare", "pipeline.summary"], p.stdout
 
 
+@pytest.mark.skipif(shutil.which("make") is None, reason="no make")
+def test_the_generated_stage_rules_are_current():
+    """What pipeline/stages.py's docstring and the rules' header promise: the Makefile's .stages.mk
+    is what ``python -m pipeline.stages makefile`` prints now (make regenerates it before reading
+    it), and its own prerequisites cover every source file of every stage, so that editing any of
+    them (a new subpackage included) regenerates the rules."""
+    import fnmatch
+    import re
+
+    p = subprocess.run(["make", "-n", "-C", str(ROOT), "show"], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert (ROOT / ".stages.mk").read_text() == stages.makefile()
+    mk = (ROOT / "Makefile").read_text()
+    (deps,) = re.findall(r"^\$\(STAGES_MK\): \$\(wildcard ([^)]*)\)", mk, re.M)
+    patterns = deps.split()
+    every = {f for st in (*stages.STAGES, stages.COMPARE) for f in stages.sources(st.module)}
+    every |= set(stages.sources("pipeline.stages"))
+    uncovered = sorted(f for f in every if not any(fnmatch.fnmatch(f, pat) and f.count("/") == pat.count("/")
+                                                   for pat in patterns))
+    assert not uncovered, f"sources the .stages.mk rule does not depend on: {uncovered}"
+
+
 def test_case_geometry_does_not_import_the_case_loader():
     """The loader checks a case with the tooth and cam geometry (conjugate.dca, .manufacture,
     .neutral); those modules import nothing of casefile, so the dependency runs one way."""
