@@ -32,10 +32,26 @@ def chain_points(f: FlankFit, n=400, up=0.22, down=0.30, L=None):
 
 
 def test_chain_is_g1_and_points_lie_on_it():
+    """The test chain (arcs built from angles about their centres, the line by steps along d) lies on
+    the fitted chain's own deviation function, and is G1 as sampled: the direction turns between
+    consecutive chords by no more than an arc of the smaller radius turns over the longer chord
+    (h/ρ), at the joins T and V too — a kink there would turn by the angle between the pieces."""
     q = chain_points(TRUE)
     assert np.abs(TRUE.deviation(q)).max() < 1e-12
     # the concave points are on the tooth-space side of the line: their centre Cc too
     assert TRUE.Cc[0] < TRUE.T[0] and TRUE.Cv[0] > TRUE.V[0]
+    seg = np.diff(q, axis=0)
+    h = np.hypot(*seg.T)
+    turn = np.abs(np.arctan2(seg[:-1, 0] * seg[1:, 1] - seg[:-1, 1] * seg[1:, 0], (seg[:-1] * seg[1:]).sum(1)))
+    bound = np.maximum(h[:-1], h[1:]) / min(TRUE.rho_c, TRUE.rho_v)
+    assert np.all(turn <= 1.01 * bound), turn.max()
+    kinked = q.copy()
+    i = int(np.argmin(np.hypot(*(q - TRUE.V).T)))        # the same test sees a 1° kink at V
+    kinked[i + 1:] = TRUE.V + (q[i + 1:] - TRUE.V) @ np.array([[math.cos(0.0175), math.sin(0.0175)],
+                                                               [-math.sin(0.0175), math.cos(0.0175)]])
+    sk = np.diff(kinked, axis=0)
+    tk = np.abs(np.arctan2(sk[:-1, 0] * sk[1:, 1] - sk[:-1, 1] * sk[1:, 0], (sk[:-1] * sk[1:]).sum(1)))
+    assert np.any(tk > 1.01 * bound)
 
 
 @pytest.mark.parametrize("mode", ["lsq", "clearance"])

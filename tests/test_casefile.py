@@ -155,11 +155,19 @@ def test_mesh_budget_is_a_lower_bound_of_the_default_mesh(case160):
     from casefile.budget import MAX_TRIANGLES, mesh_lower_bounds
 
     t = case160.gear.t
-    mesh = dataclasses.replace(case160.mesh, h_flank=0.025, h_tooth=0.06, h_rim=t / 5, h_cs_max=0.8, h_cam=1.0,
-                               sag_um=0.1, h_patch=0.006, h_tip=0.0002, h_flank_core=0.001, h_fillet=0.00135)
+    sizes = dict(h_flank=0.025, h_tooth=0.06, h_rim=t / 5, h_cs_max=0.8, h_cam=1.0, sag_um=0.1, h_patch=0.006,
+                 h_tip=0.0002, h_flank_core=0.001, h_fillet=0.00135)
+    mesh = dataclasses.replace(case160.mesh, **sizes)
     bounds = mesh_lower_bounds(dataclasses.replace(case160, mesh=mesh))
-    assert len(bounds) == 10
+    assert set(bounds) == {f"mesh.{k}" for k in sizes}     # every explicit size has its bound
     assert max(bounds.values()) < 530_000 < MAX_TRIANGLES
+    # each bound is the key's own: halving that size alone raises it (by 2× for a length along a curve,
+    # 4× for an area's element size), so none is a constant that would pass by being small
+    for k, v in sizes.items():
+        if k == "sag_um":
+            continue   # sag: elements ∝ 1/√sag
+        b2 = mesh_lower_bounds(dataclasses.replace(case160, mesh=dataclasses.replace(mesh, **{k: v / 2})))
+        assert b2[f"mesh.{k}"] >= 1.99 * bounds[f"mesh.{k}"], k
 
 
 def test_torque_bound_is_the_thin_tube_shear_yield(case160):

@@ -21,8 +21,15 @@ def test_reference_geometry(fl, case160_sharp):
     p = fl.point(fl.breaks)
     assert p[0, 1] == pytest.approx(fl.y_tip, abs=1e-13)       # tip corner on the tip line
     assert p[-1, 1] == pytest.approx(fl.y_root, abs=1e-13)     # concave arc ends on the root line
-    # arcs tangent to the common line at A and F
+    # the arcs end at A and F and are tangent there to the common line AF (the one-sided tangents of
+    # the parametrisation at each junction, by finite differences, are along F − A)
     assert np.allclose(fl.point(fl.breaks[1:3]), [fl.A, fl.F], atol=1e-14)
+    d = (np.asarray(fl.F) - np.asarray(fl.A)) / np.linalg.norm(np.asarray(fl.F) - np.asarray(fl.A))
+    h = 1e-7
+    for ub in fl.breaks[1:3]:
+        for t in ((fl.point(ub) - fl.point(ub - h)) / h, (fl.point(ub + h) - fl.point(ub)) / h):
+            t = t / np.linalg.norm(t)
+            assert abs(t[0] * d[1] - t[1] * d[0]) < 1e-6       # parallel to AF: O(h/ρ) from the arc side
 
 
 def test_g1_continuity_at_junctions(fl):

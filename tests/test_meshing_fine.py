@@ -36,11 +36,17 @@ def test_fine_level_quality(tmp_path):
     ts = fixture_tooth_space(case)
     s = mesh_design(case, ts, tmp_path / "fine", "fixture", "fine", pictures=False)
     d = mesh_design(case, ts, tmp_path / "default", "fixture", "default", pictures=False)
-    for body, b in s["bodies"].items():
-        assert b["min_angle_deg"] >= case.mesh.min_angle_deg, body
-        assert b["max_aspect"] <= case.mesh.max_aspect, body
+    from meshing import load
+
+    from test_meshing_mesh import independent_quality, rim_counts
+
+    mesh, _ = load(tmp_path / "fine" / "model.msh")
+    for body, b in s["bodies"].items():   # recomputed from the mesh: the stage refuses a mesh failing its own check
+        amin, asp = independent_quality(mesh, body)
+        assert amin == pytest.approx(b["min_angle_deg"], abs=1e-7) and asp == pytest.approx(b["max_aspect"], rel=1e-9)
+        assert amin >= case.mesh.min_angle_deg and asp <= case.mesh.max_aspect, body
         assert abs(b["area_rel_error"]) <= 1e-4, body
-    assert s["rim_min_elements"] >= 4
+    assert rim_counts(mesh, case).min() >= 4
     grow = 0.96 / size_ratio() ** 2
     for body in ("fs", "cs"):
         assert s["bodies"][body]["elements"] >= grow * d["bodies"][body]["elements"], body

@@ -102,12 +102,50 @@ def test_skfem_loading_all_tags(default_mesh):
     assert abs(length - 2 * math.pi * r_b) / (2 * math.pi * r_b) < 1e-5
 
 
+def independent_quality(mesh, body: str) -> tuple[float, float]:
+    """(min angle in degrees, max aspect R/(2r)) of a body's triangles, computed here from the loaded
+    mesh by another route than meshing.quality (angles from atan2(|cross|, dot) at each vertex instead
+    of the law of cosines; R = abc/4A and r = 2A/(a + b + c) instead of the closed product form)."""
+    x = mesh.p[:, mesh.t[:, mesh.subdomains[body]]]                 # (2, 3, M)
+    amin = np.full(x.shape[2], 180.0)
+    for i in range(3):
+        a, b = x[:, (i + 1) % 3] - x[:, i], x[:, (i + 2) % 3] - x[:, i]
+        amin = np.minimum(amin, np.degrees(np.arctan2(np.abs(a[0] * b[1] - a[1] * b[0]), (a * b).sum(0))))
+    L = np.array([np.hypot(*(x[:, (i + 1) % 3] - x[:, i])) for i in range(3)])
+    e1, e2 = x[:, 1] - x[:, 0], x[:, 2] - x[:, 0]
+    A = 0.5 * np.abs(e1[0] * e2[1] - e1[1] * e2[0])
+    R, r = L.prod(0) / (4 * A), 2 * A / L.sum(0)
+    return float(amin.min()), float((R / (2 * r)).max())
+
+
+def rim_counts(mesh, case, n_lines: int = 48, n_pts: int = 3000) -> np.ndarray:
+    """FS triangles crossed by radial lines from the bore to the root circle, found by scikit-fem's
+    element finder on dense points of each line (not meshing.quality.rim_elements' own walk; 3000
+    points on the 0.55 mm rim: 0.2 µm apart, below any rim element's size)."""
+    fs = fs_tooth(case)
+    r = np.linspace(fs.r_bore, fs.r_root, n_pts)[1:-1]
+    fs_mesh = mesh.restrict(mesh.subdomains["fs"])            # the cam's polygon overlaps the bore
+    find = fs_mesh.element_finder()
+    out = []
+    for a in np.linspace(0.0, 2 * math.pi, n_lines, endpoint=False) + 1e-3:
+        out.append(len(np.unique(find(r * math.sin(a), r * math.cos(a)))))
+    return np.array(out)
+
+
 def test_quality_thresholds_and_rim(case, default_mesh):
-    _, s, _, _ = default_mesh
+    """The quality thresholds and the rim's element count, recomputed from the loaded mesh (the mesh
+    stage refuses a mesh that fails its own check, so its summary passing is no test): the minimum
+    angle and maximum aspect by another formula, equal to the summary's to round-off and within the
+    thresholds; ≥ 4 elements through the rim on 48 radial lines of other angles than the stage's 720
+    (the stage's count is a minimum over its sampled lines: a line between them can cross one
+    element fewer, measured 9 against its 10 at default)."""
+    _, s, mesh, _ = default_mesh
     for body, b in s["bodies"].items():
-        assert b["min_angle_deg"] >= case.mesh.min_angle_deg, body
-        assert b["max_aspect"] <= case.mesh.max_aspect, body
-    assert s["rim_min_elements"] >= 4
+        amin, asp = independent_quality(mesh, body)
+        assert amin == pytest.approx(b["min_angle_deg"], abs=1e-7) and asp == pytest.approx(b["max_aspect"], rel=1e-9)
+        assert amin >= case.mesh.min_angle_deg and asp <= case.mesh.max_aspect, body
+    n = rim_counts(mesh, case)
+    assert n.min() >= 4 and abs(n.min() - s["rim_min_elements"]) <= 2, (n, s["rim_min_elements"])
 
 
 def test_refined_where_engaged(case, default_mesh):

@@ -47,7 +47,22 @@ def _outline(fl, ds=0.001):
 
 
 def test_tip_round_zero_is_the_sharp_tooth(sharp_case):
-    assert type(DCAFlank.from_case(sharp_case)) is DCAFlank
+    """tip_round = 0: the flank the stages use is the spec's sharp DCA flank — convex arc from the tip
+    corner, line, concave arc, no round and no fillet — whose arcs and line are those the mesher
+    constructs on its own (meshing.fs_geometry: same centres and radii, the same line), the mesher
+    cutting the convex arc at its tip circle instead of the tip line and adding its root fillet."""
+    from meshing.fs_geometry import fs_tooth
+
+    fl = DCAFlank.from_case(sharp_case)
+    assert type(fl) is DCAFlank and fl.segment_names == ("convex", "line", "concave")
+    sh = np.array([0.0, sharp_case.r_m])
+    convex, line, concave = fl.pieces()
+    m_convex, m_line, m_concave = fs_tooth(sharp_case).right()[:3]
+    for a, b in ((convex, m_convex), (concave, m_concave)):
+        assert np.allclose(np.array(a.center) + sh, b.center, atol=1e-10, rtol=0) and a.radius == pytest.approx(b.radius, abs=1e-12)
+    for end in ("p0", "p1"):
+        assert np.allclose(np.array(getattr(line, end)) + sh, getattr(m_line, end), atol=1e-10, rtol=0)
+    assert fl.point(np.array([0.0]))[0, 1] == pytest.approx(fl.y_tip, abs=1e-13)   # a corner on the tip line
 
 
 def test_conjugate_flank_is_the_meshed_outline(rounded_case):

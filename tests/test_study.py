@@ -59,6 +59,23 @@ def test_study_runs_survives_worker_loss_and_reruns_from_cache(study_file, clust
     table = (res_root / "studies" / "t6" / "table.csv").read_text().splitlines()
     assert len(table) == 1 + 12                       # one row per variant and design
     assert "cs_rho_convex_mm" in table[0] and "backlash_mean_um" in table[0]
+    # a row holds its own variant's numbers: the stages run directly (pipeline.api) on that variant's case
+    import csv
+
+    from casefile import load_case, with_overrides
+    from pipeline import api
+
+    rows = list(csv.DictReader((res_root / "studies" / "t6" / "table.csv").open()))
+    row = next(r for r in rows if float(r["backlash.step_deg"]) == 3.0 and float(r["backlash.contact_tol_um"]) == 0.2
+               and r["design"] == "precise")
+    base = load_case(Path(__file__).resolve().parent.parent / "cases" / "dca160.toml")
+    direct = api.run(with_overrides(base, {"backlash.step_deg": 3.0, "backlash.contact_tol_um": 0.2,
+                                           "conjugate.methods": ["precise"]}), stages=STAGES, out=tmp_path / "direct")
+    st = direct.summaries["backlash"]["precise"]["stats"]
+    assert float(row["backlash_mean_um"]) == pytest.approx(st["mean_um"], rel=1e-9)
+    assert int(row["backlash_n_contact"]) == st["n_contact"]
+    others = {float(r["backlash_mean_um"]) for r in rows if r["design"] == "precise" and float(r["backlash.step_deg"]) != 3.0}
+    assert float(row["backlash_mean_um"]) not in others      # the step changes the sampled mean: rows are not copies
     assert (res_root / "studies" / "t6" / "backlash_step_deg.png").is_file()
     # rerun: everything from cache, nothing recomputed
     stamps = {p: p.stat().st_mtime_ns for p in cache.glob("*/metrics.json")}

@@ -42,10 +42,19 @@ def test_clearances():
 
 
 def test_fillets_tangent_with_given_radius():
+    """Each fillet has the case's radius and is tangent to its circle (its centre at r_bottom − ρ from
+    the gear centre, inside the bottom circle; at r_tip + ρ, outside the tip circle) and to its flank
+    arc (centre distance = the radii's difference or sum); the chain's G1 test covers the joins."""
     ts = CSToothSpace.from_case(CASE, FIT_REACH)
-    for name in ("right_bottom_fillet", "right_tip_fillet"):
+    rho = CASE.cs_profile.fillet
+    for name, circle, flank in (("right_bottom_fillet", ts.r_bottom - rho, "right_concave"),
+                                ("right_tip_fillet", ts.r_tip + rho, "right_convex")):
         pc = ts.pieces[ts.names.index(name)]
-        assert isinstance(pc, Arc) and abs(pc.radius - CASE.cs_profile.fillet) < 1e-15
+        assert isinstance(pc, Arc) and abs(pc.radius - rho) < 1e-15
+        assert abs(math.hypot(*pc.center) - circle) < 1e-12, name
+        fa = ts.pieces[ts.names.index(flank)]
+        dc = math.dist(pc.center, fa.center)
+        assert min(abs(dc - abs(fa.radius - rho)), abs(dc - (fa.radius + rho))) < 1e-12, name
 
 
 def test_json_round_trip(tmp_path):
