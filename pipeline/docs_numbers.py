@@ -384,6 +384,89 @@ def block_bench_stages(inp: Inputs) -> list[str]:
             ""] + table(["stage", "time", "accuracy / size"], rows)
 
 
+def block_dca160_mesh(inp: Inputs) -> list[str]:
+    """meshing.md: the default meshes of both designs (results/dca160/*/mesh/quality.json)."""
+    q = {m: inp.json("dca160", m, "mesh", "quality.json", command="make mesh case=dca160") for m in ("precise", "approximate")}
+    ms = ("precise", "approximate")
+    b = lambda m, body, k: q[m]["bodies"][body][k]   # noqa: E731
+    sp = lambda v: f"{v:,}".replace(",", " ")        # noqa: E731
+    rows = [
+        ["level, symmetry"] + [f"{q[m]['level']}, {q[m].get('symmetry', 'full')}" for m in ms],
+        ["FS elements / nodes"] + [f"{sp(b(m, 'fs', 'elements'))} / {sp(b(m, 'fs', 'nodes'))}" for m in ms],
+        ["CS elements / nodes"] + [f"{sp(b(m, 'cs', 'elements'))} / {sp(b(m, 'cs', 'nodes'))}" for m in ms],
+        ["cam elements"] + [sp(b(m, "cam", "elements")) for m in ms],
+        ["tip-contact patches / resolved tip cores / flank cores"]
+        + [f"{q[m]['tip_contact_patches']['count']} / {q[m]['tip_contact_cores']['count']} / "
+           f"{q[m]['flank_contact_cores']['count']}" for m in ms],
+        ["area rel. error FS / CS / cam"] + [" / ".join(f"{b(m, x, 'area_rel_error'):.1e}".replace("-", "−")
+                                                        for x in ("fs", "cs", "cam")) for m in ms],
+        ["min angle FS / CS / cam (deg)"] + [" / ".join(f"{b(m, x, 'min_angle_deg'):.1f}" for x in ("fs", "cs", "cam"))
+                                            for m in ms],
+        ["max aspect (R/2r) FS / CS / cam"] + [" / ".join(f"{b(m, x, 'max_aspect'):.2f}" for x in ("fs", "cs", "cam"))
+                                              for m in ms],
+        ["elements through the rim (min over 720 radii)"] + [str(q[m]["rim_min_elements"]) for m in ms],
+        ["deepest FS–CS overlap at assembly (µm; < 0: clear)"]
+        + [f"{num(q[m]['assembly_overlap']['max_depth_um'], 4)} (tooth {q[m]['assembly_overlap']['fs_tooth']})" for m in ms],
+        ["gmsh time (s)"] + [f"{q[m]['timings_s']['gmsh']:.1f}" for m in ms],
+    ]
+    return table(["", *ms], rows)
+
+
+def block_mesh_levels(inp: Inputs) -> list[str]:
+    """meshing.md, validation.md: element counts per level (the mesh-convergence study's meshes)."""
+    _, tab = inp.study("mesh_convergence")
+    rows = []
+    for lv in ("coarse", "default", "fine"):
+        for m in ("precise", "approximate"):
+            r = next((r for r in tab if r["mesh.level"] == lv and r["design"] == m), None)
+            if r is None:
+                continue
+            f = lambda k: _float(r, k)   # noqa: E731
+            rows.append([lv, m, f"{f('mesh_fs_elements'):,.0f}".replace(",", " "),
+                         f"{f('mesh_cs_elements'):,.0f}".replace(",", " "), f"{f('mesh_min_angle_deg'):.1f}"])
+    return table(["level", "design", "FS elements", "CS elements", "min angle (deg)"], rows)
+
+
+CONV_ROWS = [
+    ("dofs", "DOFs", lambda v: f"{v / 1e6:.2f} M"),
+    ("load_fs_body_vm_max_mpa", "FS body von Mises, contact patches excluded (MPa)", lambda v: f"{v:.1f}"),
+    ("root_s1_max_mpa", "max root σ1, all teeth (MPa)", lambda v: f"{v:.1f}"),
+    ("main_root_s1_mean_mpa", "main teeth's mean root σ1 (MPa)", lambda v: f"{v:.1f}"),
+    ("stiffness_nm_per_arcmin", "torsional stiffness (N·m/arcmin)", lambda v: f"{v:.2f}"),
+    ("root_s1_fixed_pair_mpa", "root σ1 of the fixed most loaded pair (MPa)", lambda v: f"{v:.1f}"),
+    ("fs_vm_max_mpa", "FS max von Mises incl. contacts (MPa)", lambda v: f"{v:.1f}"),
+    ("peak_pressure_mpa", "peak flank pressure (MPa)", lambda v: f"{v:.1f}"),
+    ("main_peak_pressure_cv", "CV of the main pairs' peak pressures", lambda v: f"{v:.3f}"),
+    ("loaded_pairs", "loaded pairs", lambda v: f"{v:.0f}"),
+    ("contact_zones_unresolved", "contact zones unresolved (< 10 facets)", lambda v: f"{v:.0f}"),
+    ("force_unresolved_pct", "their share of the tooth force (%)", lambda v: f"{v:.1f}"),
+    ("seconds", "FEA wall time (s)", lambda v: f"{v:.0f}"),
+]
+
+
+def block_mesh_convergence(inp: Inputs) -> list[str]:
+    """validation.md: the mesh-convergence study (results/studies/mesh_convergence/convergence.json)."""
+    c = inp.json("studies", "mesh_convergence", "convergence.json", command="make study=mesh_convergence")
+    d = c["designs"]
+    ms = [m for m in ("approximate", "precise") if m in d]
+    rows = []
+    for key, label, fmt in CONV_ROWS:
+        cells = []
+        for lv in ("coarse", "default", "fine"):
+            cells.append("; ".join(fmt(d[m]["levels"][lv][key]) if d[m]["levels"].get(lv, {}).get(key) is not None
+                                   else "–" for m in ms))
+        ch = [d[m]["changes"].get("default->fine", {}).get(key) for m in ms]
+        cells.append("; ".join(f"{100 * x:+.2f} %".replace("-", "−") for x in ch if x is not None))
+        rows.append([label, *cells])
+    v = c["claims"]
+    rows.append(["claim verdicts: " + " / ".join(k for k in v)]
+                + [" / ".join(v[k]["verdicts"].get(lv, "–") for k in v) for lv in ("coarse", "default", "fine")]
+                + ["; ".join(v[k]["status"].split(" (")[0] for k in v)])
+    return [f"Per cell: {'; '.join(ms)}. Fixed pair: teeth " + "; ".join(str(d[m]["fixed_pair_tooth"]) for m in ms)
+            + " and their 180° partners. Criterion: " + str(c["criterion"]) + ".", ""] + table(
+        ["quantity", "coarse", "default", "fine", "default → fine"], rows)
+
+
 def _float(r: dict, k: str) -> float | None:
     return float(r[k]) if r.get(k) not in (None, "") else None
 
@@ -542,6 +625,13 @@ BLOCKS = (
           block_dca160_claims),
     Block("dca160 FEA cost", ("README.md", "docs/benchmarks.md", "docs/fem.md"), "results/dca160/*/fea/summary.json (`make case=dca160`)", False,
           block_dca160_fea_cost),
+    Block("dca160 mesh", ("docs/meshing.md",), "results/dca160/*/mesh/quality.json (`make mesh case=dca160`)", False,
+          block_dca160_mesh),
+    Block("mesh levels", ("docs/meshing.md", "docs/validation.md"),
+          "results/studies/mesh_convergence/table.csv (`make study=mesh_convergence`)", False, block_mesh_levels),
+    Block("mesh convergence", ("docs/validation.md",),
+          "results/studies/mesh_convergence/convergence.json (`make study=mesh_convergence`)", False,
+          block_mesh_convergence),
     Block("bench stages", ("docs/benchmarks.md",), "results/bench.json (`make bench`)", False, block_bench_stages),
     Block("linear vs nonlinear", ("docs/validation.md",),
           "results/dca160_linear and results/dca160 (`make case=dca160 && make case=dca160_linear`; "
