@@ -269,6 +269,32 @@ def block_dca_mfg(inp: Inputs) -> list[str]:
     return table(["precise design", "dca160 (the search's start)", "dca_mfg (its result)"], rows)
 
 
+def block_rounded_tooth(inp: Inputs) -> list[str]:
+    """stresses.md: dca160's rounded tooth through the conjugate, profile and backlash stages: zones with
+    their ends, the round's edge zones, the fit and its continuity margin, the backlash."""
+    c = inp.cheap()["rounded"]
+    ms = ("precise", "approximate")
+
+    def zones(m, key="zones"):
+        return ", ".join(f"{_iv(z, 4)} ({' / '.join(z['ends'])})" for z in c[m]["conjugate"][key] if z["flank"] == "right")
+
+    fit = {m: c[m]["profile"]["fit"] for m in ms}
+    bl = {m: c[m]["backlash"]["stats"] for m in ms}
+    rows = [
+        ["zones (φ1 or φ, deg; ends)"] + [zones(m) for m in ms],
+        ["the round's edge zones (deg)"] + [zones(m, "edge_zones") for m in ms],
+        ["CS fit: concave / convex radius (mm)"] + [f"{num(fit[m]['rho_concave_mm'], 4)} / {num(fit[m]['rho_convex_mm'], 4)}"
+                                                   for m in ms],
+        ["fit deviation max / rms (µm)"] + [f"{num(fit[m]['deviation_max_um'])} / {num(fit[m]['deviation_rms_um'])}"
+                                           for m in ms],
+        ["continuity margin, largest (µm)"] + [num(fit[m]["optimizer"]["margin_max_um"], 4) for m in ms],
+        ["backlash over the engaged positions: min / mean / max (µm), interfering (> 1 nm)"]
+        + [f"{num(bl[m]['min_um'], 4)} / {num(bl[m]['mean_um'])} / {num(bl[m]['max_um'])}, "
+           f"{bl[m]['n_interference_beyond_tol']}" for m in ms],
+    ]
+    return table(["", *ms], rows)
+
+
 def block_coarse_claims(inp: Inputs) -> list[str]:
     """stresses.md: the paper's three claims on the coarse regression case, from the committed
     golden file (tests/regression/dca160_coarse.json, ``make regress-update``)."""
@@ -618,6 +644,7 @@ BLOCKS = (
           block_dca160_fit_backlash),
     Block("dca_mfg beside dca160", ("docs/optimise.md",), "the conjugate, profile and backlash stages of "
           "cases/dca160.toml and cases/dca_mfg.toml (precise design), run by the command", True, block_dca_mfg),
+    Block("rounded tooth", ("docs/stresses.md",), CHEAP_SOURCE, True, block_rounded_tooth),
     Block("coarse claims", ("docs/stresses.md",), "tests/regression/dca160_coarse.json (`make regress-update`)", True,
           block_coarse_claims),
     Block("dca160 FEA", ("README.md",), "results/dca160/*/fea/summary.json (`make case=dca160`)", False, block_dca160_fea),
