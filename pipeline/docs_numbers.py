@@ -295,6 +295,18 @@ def block_rounded_tooth(inp: Inputs) -> list[str]:
     return table(["", *ms], rows)
 
 
+def block_mesh_sizes(inp: Inputs) -> list[str]:
+    """meshing.md: the levels' sizes (meshing.sizes.LEVELS, mm at the calibration module)."""
+    from meshing.sizes import LEVELS
+
+    g = lambda v: "—" if v == 0 else f"{v:g}"   # noqa: E731
+    rows = [[lv, g(s["h_flank"]), str(s["fillet_div"]), g(s["h_tooth"]), f"t/{s['rim_div']}", g(s["h_cs_max"]),
+             g(s["h_cam"]), f"{s['sag_um']:g} µm", g(s["h_patch"]), g(s["h_tip"]), g(s["h_flank_core"])]
+            for lv, s in LEVELS.items()]
+    return table(["level", "h_flank", "fillet elems", "h_tooth", "h_rim", "h_cs_max", "h_cam", "sag", "h_patch",
+                  "h_tip", "h_flank_core"], rows)
+
+
 def block_coarse_claims(inp: Inputs) -> list[str]:
     """stresses.md: the paper's three claims on the coarse regression case, from the committed
     golden file (tests/regression/dca160_coarse.json, ``make regress-update``)."""
@@ -645,6 +657,7 @@ BLOCKS = (
     Block("dca_mfg beside dca160", ("docs/optimise.md",), "the conjugate, profile and backlash stages of "
           "cases/dca160.toml and cases/dca_mfg.toml (precise design), run by the command", True, block_dca_mfg),
     Block("rounded tooth", ("docs/stresses.md",), CHEAP_SOURCE, True, block_rounded_tooth),
+    Block("mesh sizes", ("docs/meshing.md",), "meshing/sizes.py (LEVELS)", True, block_mesh_sizes),
     Block("coarse claims", ("docs/stresses.md",), "tests/regression/dca160_coarse.json (`make regress-update`)", True,
           block_coarse_claims),
     Block("dca160 FEA", ("README.md",), "results/dca160/*/fea/summary.json (`make case=dca160`)", False, block_dca160_fea),
