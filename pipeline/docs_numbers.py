@@ -388,7 +388,7 @@ def block_dca160_fea_cost(inp: Inputs) -> list[str]:
                      f"{c['linear_analyses']} ({c['linear_orderings_kept']} with the ordering kept), {c['linear_analysis_time_s']:.0f} s",
                      f"{c['contact_time_s']:.0f} s", f"{s[m]['memory_peak_rss_MB'] / 1e3:.1f} GB"])
     return table(["design", "DOFs / solved", "FEA wall", "assembly / load step", "Newton iterations",
-                  "factorisations (time)", "orderings (analyses)", "contact evaluation", "peak RSS"], rows)
+                  "factorisations (time)", "analyses (time)", "contact evaluation", "peak RSS"], rows)
 
 
 def block_bench_stages(inp: Inputs) -> list[str]:
