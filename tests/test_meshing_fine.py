@@ -27,11 +27,14 @@ def size_ratio() -> float:
 
 @pytest.mark.slow
 def test_fine_level_quality(tmp_path):
-    """Quality and areas at fine; and its FS and CS have at least 0.96/r² times the default's elements:
-    a mesh following a size field h has ≈ ∫ dA / (c·h²) elements, and every fine size is at most r times
-    the default's (:func:`size_ratio`), so the count grows by ≥ 1/r² (1.56) up to the growth layers,
-    whose rate the levels share; 4 % is left for the mesher's rounding. (The FS and CS together,
-    measured: 1.86×.) The cam, meshed at h_cam alone (the ratio r itself), has no margin to test."""
+    """Quality and areas at fine; and its FS and CS have at least 0.96/r times the default's elements.
+    Every fine size is at most r times the default's (:func:`size_ratio`, 0.8). Where a size field h
+    is uniform the count, ≈ ∫ dA / (c·h²), grows by 1/r²; in a layer graded from a surface size to a
+    far size at the growth rate the levels share, the count along the surface grows by 1/r and the
+    number of layers hardly at all, so 1/r (1.25) is the bound that holds for any mix of the two;
+    4 % is left for the mesher's rounding. Measured on this fixture: FS 1.73×, CS 1.46× (the CS is
+    mostly graded: a 1/r² bound, 1.50, fails on it). The cam, meshed at h_cam alone (the ratio r
+    itself), has no margin to test."""
     case = load_case(CASE)
     ts = fixture_tooth_space(case)
     s = mesh_design(case, ts, tmp_path / "fine", "fixture", "fine", pictures=False)
@@ -47,6 +50,6 @@ def test_fine_level_quality(tmp_path):
         assert amin >= case.mesh.min_angle_deg and asp <= case.mesh.max_aspect, body
         assert abs(b["area_rel_error"]) <= 1e-4, body
     assert rim_counts(mesh, case).min() >= 4
-    grow = 0.96 / size_ratio() ** 2
+    grow = 0.96 / size_ratio()
     for body in ("fs", "cs"):
         assert s["bodies"][body]["elements"] >= grow * d["bodies"][body]["elements"], body
