@@ -45,40 +45,40 @@ $(STAMP): requirements.lock pyproject.toml
 venv: $(STAMP)
 
 # ---------------------------------------------------------------- the stages: conjugate, profile, backlash, mesh, fea
-# Their rules are generated from the one stage graph, pipeline/stages.py (STAGES, COMPARE): each stage's
+# Their rules are generated from the one stage graph, pipeline/run/stages.py (STAGES, COMPARE): each stage's
 # prerequisites are the stages it reads and the repository modules its command imports; the designs
 # run are the case's conjugate.methods. The generator needs only the standard library.
 STAGES_MK := .stages.mk
-$(STAGES_MK): $(wildcard casefile/*.py conjugate/*.py meshing/*.py fem/*.py fem/*/*.py pipeline/*.py)
-	@$(PYTHON) -m pipeline.stages makefile > $@.tmp && mv $@.tmp $@
+$(STAGES_MK): $(wildcard $(foreach d,casefile conjugate meshing fem pipeline,$(d)/*.py $(d)/*/*.py))
+	@$(PYTHON) -m pipeline.run.stages makefile > $@.tmp && mv $@.tmp $@
 include $(STAGES_MK)
 
 run: $(STAMP) $(RES)/comparison.json
-	@$(PY) -m pipeline.summary $(CASEFILE) --out results
+	@$(PY) -m pipeline.report.summary $(CASEFILE) --out results
 
 show: $(STAMP)
 	@$(PY) -m casefile show $(CASEFILE)
 
 # ---------------------------------------------------------------- studies (make study=NAME)
 study-run: $(STAMP)
-	$(PY) -m pipeline.study $(study) $(if $(scheduler),--scheduler $(scheduler)) $(if $(workers),--workers $(workers))
+	$(PY) -m pipeline.studies.study $(study) $(if $(scheduler),--scheduler $(scheduler)) $(if $(workers),--workers $(workers))
 
 # ---------------------------------------------------------------- design search (make optimise case=NAME [as=OUT])
 optimise: $(STAMP)
 	$(PY) -m pipeline.optimise $(CASEFILE) $(if $(as),--as $(as)) $(if $(scheduler),--scheduler $(scheduler)) \
 	  $(if $(workers),--workers $(workers))
 
-# ---------------------------------------------------------------- the gear gallery (pipeline/gallery.py)
+# ---------------------------------------------------------------- the gear gallery (pipeline/studies/gallery.py)
 # every gallery gear through conjugate → profile → backlash → coarse mesh → coarse FEA of the precise design,
 # then the FEA scale bench; the table in results/gallery/gallery.md (`make gallery-doc` writes it and the
 # scale table into docs/validation.md). `make gallery only="g01 g05"` runs some gears.
 gallery: $(STAMP)
-	@st=0; $(PY) -m pipeline.gallery run --out results/gallery $(if $(only),--only $(only)) || st=1; \
-	  $(if $(only),,$(PY) -m pipeline.gallery scale --out results/gallery || st=1;) \
-	  $(PY) -m pipeline.gallery table --out results/gallery; exit $$st
+	@st=0; $(PY) -m pipeline.studies.gallery run --out results/gallery $(if $(only),--only $(only)) || st=1; \
+	  $(if $(only),,$(PY) -m pipeline.studies.gallery scale --out results/gallery || st=1;) \
+	  $(PY) -m pipeline.studies.gallery table --out results/gallery; exit $$st
 
 gallery-doc: $(STAMP)
-	$(PY) -m pipeline.gallery table --out results/gallery --doc docs/validation.md
+	$(PY) -m pipeline.studies.gallery table --out results/gallery --doc docs/validation.md
 
 # ---------------------------------------------------------------- tests, benchmarks
 # two pytest workers (pytest-xdist) on the 2-core reference machine; `make test jobs=1` runs serially
@@ -87,13 +87,13 @@ test: $(STAMP)
 	$(PY) -m pytest -q $(if $(filter-out 1,$(jobs)),-n $(jobs))
 
 bench: $(STAMP)
-	$(PY) -m pipeline.bench --case $(CASEFILE)
+	$(PY) -m pipeline.qa.bench --case $(CASEFILE)
 
 bench-all: $(STAMP) $(RES)/mesh.stamp
-	$(PY) -m pipeline.bench --case $(CASEFILE) --all
+	$(PY) -m pipeline.qa.bench --case $(CASEFILE) --all
 
 regress-update: $(STAMP)
-	$(PY) -m pipeline.regress --update --reason "$(reason)"
+	$(PY) -m pipeline.qa.regress --update --reason "$(reason)"
 
 clean:
 	rm -rf $(RES)

@@ -7,7 +7,7 @@
   so it is a lower bound on the whole mesh whatever the other keys are. A case whose bound exceeds
   :data:`MAX_TRIANGLES` is refused before gmsh starts (gmsh would otherwise run until killed).
 - Memory of the conjugate and backlash stages: their peak resident memory, measured against their
-  sizes (``python -m pipeline.stage_memory``; ``docs/benchmarks.md``, "Stage memory"), is
+  sizes (``python -m pipeline.qa.stage_memory``; ``docs/benchmarks.md``, "Stage memory"), is
   a + b·cells for the conjugate stage (its seed grid of conjugate.n_flank × conjugate.n_wg cells is
   evaluated at once) and max(conjugate, c + d·pairs) for the backlash stage (zf·⌈360/step_deg⌉
   tooth pairs, both designs kept). A case whose estimate exceeds :data:`MAX_STAGE_GB` is refused
@@ -31,7 +31,7 @@ KB_PER_TRIANGLE = 16.0
 _EQ = math.sqrt(3.0) / 4.0
 
 # Stage memory, measured on the reference machine (2 cores, the libraries of requirements.lock) by
-# ``python -m pipeline.stage_memory``: least-squares lines through the dca160 runs (docs/benchmarks.md,
+# ``python -m pipeline.qa.stage_memory``: least-squares lines through the dca160 runs (docs/benchmarks.md,
 # "Stage memory": within −3.5 … +6.5 % of every dca160 run, −1.7 … +1.5 % of the cosine-cam, dca_mfg
 # and sharp-tooth runs; the four-arc cam's split grid is over-estimated by up to 38 %).
 CONJ_BASE_MB = 131.7
@@ -50,7 +50,7 @@ def _engaged_teeth(z: int, engagement_deg: float) -> float:
 
 def mesh_lower_bounds(case: Case) -> dict[str, float]:
     """Per explicit (non-zero) size key of ``[mesh]``: the triangles it forces alone (a lower bound)."""
-    from conjugate.dca import DCAFlank   # the tooth geometry (imports no casefile module)
+    from conjugate.geometry.dca import DCAFlank   # the tooth geometry (imports no casefile module)
 
     mk, g = case.mesh, case.gear
     fl = DCAFlank.from_case(case)

@@ -353,11 +353,11 @@ def _resolve_auto(case: Case, source: str) -> Case:
 
 # ---------------------------------------------------------------------------- the checks
 # keys of [cam] that only one shape reads: giving them with another shape is a mistake
-_CAM_SHAPE_KEYS = {"join_deg": "four_arc", "fourier": "fourier"}
+CAM_SHAPE_KEYS = {"join_deg": "four_arc", "fourier": "fourier"}
 
 
 def _check_cam_keys(raw_cam: dict, shape: str, source: str) -> None:
-    for k, owner in _CAM_SHAPE_KEYS.items():
+    for k, owner in CAM_SHAPE_KEYS.items():
         if k in raw_cam and shape != owner:
             raise CaseError(f"cam.{k}", raw_cam[k], f"is read only with cam.shape = '{owner}' "
                             f"(cam.shape is '{shape}'); remove it or set cam.shape = '{owner}'", source)
@@ -365,7 +365,7 @@ def _check_cam_keys(raw_cam: dict, shape: str, source: str) -> None:
 
 def check_geometry(case: Case, source: str = "") -> None:
     """The physical and geometric rules of the tooth (``docs/tooth.md``), the gear pair and the cam."""
-    from conjugate.dca import DCAFlank  # the tooth geometry (imports no casefile module)
+    from conjugate.geometry.dca import DCAFlank  # the tooth geometry (imports no casefile module)
 
     g = case.gear
     if g.zc <= g.zf:
@@ -393,7 +393,7 @@ def check_geometry(case: Case, source: str = "") -> None:
     if bad:
         key, value, rule = bad
         if key in ("dca.rho_a", "dca.rho_f"):
-            # conjugate.dca states the reach with the refused radius's own centre, which moves with the
+            # conjugate.geometry.dca states the reach with the refused radius's own centre, which moves with the
             # radius: the bound that holds is the remedy's
             rule = re.sub(r" \(needs rho_[af] >= [-\d.e]+ mm\)", "", rule)
         raise CaseError(key, value, rule + _dca_remedy(case, key, rule), source)
@@ -402,9 +402,9 @@ def check_geometry(case: Case, source: str = "") -> None:
 
 def _max_tip_round(case: Case) -> float:
     """The largest tip round (mm) that fits the tooth (tangent to the convex arc above A and to the tip
-    circle, a tip flat left), by bisection on the construction of ``conjugate.manufacture``."""
-    from conjugate.dca import DCAFlank
-    from conjugate.manufacture import ToothBlank
+    circle, a tip flat left), by bisection on the construction of ``conjugate.geometry.manufacture``."""
+    from conjugate.geometry.dca import DCAFlank
+    from conjugate.geometry.manufacture import ToothBlank
 
     sharp = DCAFlank.from_case(dataclasses.replace(case, dca=dataclasses.replace(case.dca, tip_round=0.0)))
     tb = ToothBlank(sharp, case.r_m, case.gear.zf)
@@ -426,9 +426,9 @@ def _max_tip_round(case: Case) -> float:
 
 
 def _dca_remedy(case: Case, key: str, rule: str) -> str:
-    """What to change for a DCA rule (``conjugate.dca`` ``violation``): a bound computed on this tooth."""
-    from conjugate.dca import DCAFlank
-    from conjugate.manufacture import ToothBlank
+    """What to change for a DCA rule (``conjugate.geometry.dca`` ``violation``): a bound computed on this tooth."""
+    from conjugate.geometry.dca import DCAFlank
+    from conjugate.geometry.manufacture import ToothBlank
 
     d = case.dca
     sharp = DCAFlank.from_case(dataclasses.replace(case, dca=dataclasses.replace(case.dca, tip_round=0.0)))
@@ -524,7 +524,7 @@ def check_blank(case: Case, source: str = "") -> None:
     clear of the next tooth's fillet (root land > 0). Tip round (if > 0): smaller than ρa,
     tangent to the convex arc above A and to the tip circle, leaving a tip flat between the two.
     """
-    from conjugate.manufacture import ToothBlank  # the tooth geometry (imports no casefile module)
+    from conjugate.geometry.manufacture import ToothBlank  # the tooth geometry (imports no casefile module)
 
     tb = ToothBlank.from_case(case)
     fl, rf, rt = tb.flank, case.dca.root_fillet, case.dca.tip_round

@@ -409,8 +409,8 @@ class Case:
 
     @cached_property
     def neutral(self):
-        """The neutral curve of the cam (``conjugate.neutral``), computed once per case object."""
-        from conjugate.neutral import from_case  # the cam geometry (imports no casefile module)
+        """The neutral curve of the cam (``conjugate.geometry.neutral``), computed once per case object."""
+        from conjugate.geometry.neutral import from_case  # the cam geometry (imports no casefile module)
 
         return from_case(self)
 

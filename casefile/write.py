@@ -10,7 +10,7 @@ import copy
 import dataclasses
 from typing import Any
 
-from .load import _CAM_SHAPE_KEYS
+from .load import CAM_SHAPE_KEYS
 from .schema import ADVANCED_SECTION, DCA_LENGTH_KEYS, SECTIONS, Case, CaseError, is_advanced
 
 
@@ -31,7 +31,7 @@ def case_to_raw(case: Case) -> dict:
         if part is None:          # an absent optional section ([optimise])
             continue
         for f in dataclasses.fields(part):
-            if sec == "cam" and _CAM_SHAPE_KEYS.get(f.name, part.shape) != part.shape:
+            if sec == "cam" and CAM_SHAPE_KEYS.get(f.name, part.shape) != part.shape:
                 continue          # a key only another cam shape reads
             target = adv.setdefault(sec, {}) if is_advanced(sec, f.name) else raw.setdefault(sec, {})
             target[f.name] = _plain(getattr(part, f.name))

@@ -13,9 +13,9 @@ import numpy as np
 
 from casefile.cli import case_or_exit, stage_parser
 
-from .arcfit import MIN_POINTS
-from .zones import EDGE_SEGMENTS
-from .output import write_conjugate
+from conjugate.profile.arcfit import MIN_POINTS
+from conjugate.envelope.zones import EDGE_SEGMENTS
+from conjugate.stages.conjugate_output import write_conjugate
 
 
 def no_conjugate_message(case, method: str, n_valid: int, n_roots: int) -> str | None:
@@ -37,7 +37,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="method(s) to run (default: the case's conjugate.methods)")
     args = ap.parse_args(argv)
     case = case_or_exit(args.case)
-    from .solver import solve
+    from conjugate.envelope.solver import solve
 
     for method in args.method or case.conjugate.methods:
         t0 = time.perf_counter()

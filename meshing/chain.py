@@ -1,10 +1,10 @@
-"""Closed chains of exact pieces (conjugate.curves Line/Arc) in the global gear frame.
+"""Closed chains of exact pieces (conjugate.geometry.curves Line/Arc) in the global gear frame.
 
 Global frame: origin at the gear centre, mm. Polar angles of teeth are measured
-from +Y towards +X (the sense of ``conjugate.kinematics.rotate``: R(θ)·(0, 1) =
+from +Y towards +X (the sense of ``conjugate.motion.kinematics.rotate``: R(θ)·(0, 1) =
 (sin θ, cos θ)), so tooth k of a ring of z teeth sits at θ_k = 2πk/z, clockwise
 seen with +X right and +Y up. Arc angles (``Arc.theta0/theta1``) keep the
-conjugate.curves convention: from +X towards +Y.
+conjugate.geometry.curves convention: from +X towards +Y.
 
 A :class:`Labelled` piece carries the physical group it belongs to, its role in
 the tooth (e.g. ``right_concave``) and its tooth index.
@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from conjugate.curves import Arc, Line
-from conjugate.plane import rot
+from conjugate.geometry.curves import Arc, Line
+from conjugate.geometry.plane import rot
 
 Piece = Line | Arc
 

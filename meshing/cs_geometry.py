@@ -1,9 +1,9 @@
 """The circular-spline ring: one fitted tooth-space chain replicated zc times, and its checks.
 
-Input: a chain of exact pieces (conjugate.curves Line/Arc) in S2 (origin at the gear
+Input: a chain of exact pieces (conjugate.geometry.curves Line/Arc) in S2 (origin at the gear
 centre, Y2 on the tooth-space axis, mm) covering one CS pitch from polar angle −π/zc to
 +π/zc: tooth-tip middle → left flank → bottom → right flank → next tooth-tip middle
-(``conjugate.cs_profile.CSToothSpace.pieces``). Tooth space k is that chain turned by
+(``conjugate.stages.profile.CSToothSpace.pieces``). Tooth space k is that chain turned by
 R(2πk/zc), i.e. its axis at polar angle 2πk/zc from +Y towards +X (the FS sense).
 
 Each piece gets a physical group: ``cs_tips`` / ``cs_bottoms`` (arcs concentric with the
@@ -24,10 +24,10 @@ from functools import cached_property
 import numpy as np
 
 from casefile import Case, CaseError
-from conjugate.curves import Arc, Line, sample_chain
-from conjugate.plane import rot
+from conjugate.geometry.curves import Arc, Line, sample_chain
+from conjugate.geometry.plane import rot
 
-from conjugate.toothspace import MIN_PIECE_M
+from conjugate.profile.toothspace import MIN_PIECE_M
 
 from .chain import Labelled, distance_to_chain, end, polar_angle, rotate_piece, signed_area, start
 
@@ -39,7 +39,7 @@ OUTER_PITCH_RATIO = 1.25   # default CS outer radius, in pitch radii r_p = m·zf
 def default_outer_radius(case: Case) -> float:
     """The CS outer radius that follows the gear (mm): OUTER_PITCH_RATIO·r_p, or the tooth-space bottom
     radius a + y_tip + c_tip plus 4·t if that is larger (``mesh.cs_outer_radius`` = 0 asks for it)."""
-    from conjugate.dca import DCAFlank
+    from conjugate.geometry.dca import DCAFlank
 
     r_bottom = case.neutral.major_radius + DCAFlank.from_case(case).y_tip + case.cs_profile.c_tip
     return max(OUTER_PITCH_RATIO * case.gear.r_p, r_bottom + 4.0 * case.gear.t)
@@ -132,14 +132,14 @@ class CSRing:
             if p.length < shortest:
                 name = f" ({labels[i]})" if labels and i < len(labels) else ""
                 raise ValueError(f"CS tooth-space piece {i}{name} is {p.length:.3e} mm long, shorter than "
-                                 f"{MIN_PIECE_M:g}·m = {shortest:.3e} mm (conjugate.toothspace.MIN_PIECE_M): gmsh "
+                                 f"{MIN_PIECE_M:g}·m = {shortest:.3e} mm (conjugate.profile.toothspace.MIN_PIECE_M): gmsh "
                                  "would mesh it with degenerate triangles; rerun the profile stage, which never "
                                  "builds such a piece")
             if isinstance(p, Arc) and abs(p.theta1 - p.theta0) >= math.pi:
                 raise ValueError(f"CS tooth-space piece {i}: arcs must turn less than 180°")
         a0, a1 = float(polar_angle(start(pieces[0]))), float(polar_angle(end(pieces[-1])))
         if a0 > a1:  # given in the other sense: reverse the chain
-            from conjugate.plane import reversed_piece
+            from conjugate.geometry.plane import reversed_piece
             pieces = tuple(reversed_piece(p) for p in pieces[::-1])
             labels = tuple(labels[::-1]) if labels else None
             a0, a1 = a1, a0

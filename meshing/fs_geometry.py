@@ -33,9 +33,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from casefile import Case, CaseError
-from conjugate.curves import Arc, Line
-from conjugate.dca import DCAFlank
-from conjugate.plane import circle_intersections, fillet_between, reversed_piece
+from conjugate.geometry.curves import Arc, Line
+from conjugate.geometry.dca import DCAFlank
+from conjugate.geometry.plane import circle_intersections, fillet_between, reversed_piece
 
 from .chain import Labelled, arc_between, mirror_piece, polar_angle, rotate_piece, signed_area
 

@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from conjugate.curves import Arc
+from conjugate.geometry.curves import Arc
 
 from .chain import Labelled
 

@@ -21,7 +21,7 @@ import math
 import numpy as np
 
 from casefile import Case
-from conjugate.curves import sample_chain
+from conjugate.geometry.curves import sample_chain
 
 from .chain import polar_angle, rotate_piece, signed_distance_to_chain
 from .cs_geometry import CSRing

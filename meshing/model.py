@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from conjugate.curves import Arc
+from conjugate.geometry.curves import Arc
 
 from . import halfturn as ht
 from .chain import Labelled, closest_on_piece
@@ -219,7 +219,7 @@ def build_and_mesh(path: str, fs_ring: list[Labelled], r_bore: float, cs_ring: l
     through them.
     ``engaged(lp) -> bool`` tells which tooth curves are refined. ``patches``: optional
     {"fs": [(x, y, radius, size)], "cs": [...]} contact-patch refinements (mm), FS in its reference
-    (meshed, undeformed) frame, CS in the assembled frame (see pipeline/refine.py), and optional
+    (meshed, undeformed) frame, CS in the assembled frame (see pipeline/studies/refine.py), and optional
     resolved surface cores "fs_surface", "cs_surface" of the same form (see :func:`_surface_cores`).
     ``half = (zf, zc)``: mesh one half of each ring and add its copy turned by π
     (:mod:`meshing.halfturn`), a point-symmetric mesh; None: mesh the whole rings.

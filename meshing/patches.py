@@ -65,7 +65,7 @@ def flank_gaps(case: Case, fs: FSTooth, cs: CSRing, ds: float | None = None) -> 
     in proportion to the module: ``sizes.CALIBRATION_MODULE``); the clearance of conjugate flanks
     varies slowly along them (≈ s²/2R with R of mm), so the sampling moves the point by ≤ ds/2 and its
     gap by ≪ 1 nm."""
-    from conjugate.curves import sample_chain
+    from conjugate.geometry.curves import sample_chain
 
     ds = 5e-4 * case.gear.m / CALIBRATION_MODULE if ds is None else ds
     right = sample_chain(tuple(fs.right()[:-1]), ds) - [0.0, fs.r_m]       # tip end first, no fillet

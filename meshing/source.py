@@ -12,14 +12,14 @@ IGNORED: dict = {}
 
 
 def load_tooth_space(path: str | Path, case: Case, method: str):
-    """Read the fitted CS tooth space (``conjugate.toothspace.CSToothSpace``) of one design.
+    """Read the fitted CS tooth space (``conjugate.profile.toothspace.CSToothSpace``) of one design.
 
     Checks that the file belongs to this case and method: its name, and the resolved case sections
     the profile depends on (``PROFILE_SECTIONS``), so a stale profile of an edited case is not meshed.
     """
     import json
 
-    from conjugate.toothspace import CSToothSpace
+    from conjugate.profile.toothspace import CSToothSpace
 
     path = Path(path)
     if not path.is_file():

@@ -7,12 +7,12 @@
 >>> r.summaries["backlash"]["precise"]["backlash_um"]["std"]       # doctest: +SKIP
 
 Each stage runs exactly as ``make`` runs it (the same ``main`` of the same module, see
-:mod:`pipeline.stages`) and writes the same files under ``out/<case name>/<method>/``; the summary
+:mod:`pipeline.run.stages`) and writes the same files under ``out/<case name>/<method>/``; the summary
 of a stage is the JSON it writes (``conjugate.json``, ``cs_profile.json``, ``backlash.json``,
 ``mesh/quality.json``, ``fea/summary.json``), read back. Naming a stage runs every stage before it.
 A bad case (a case object too: it is checked again, as the stages will read it) raises
 :class:`casefile.CaseError`, and an unknown stage name ``ValueError``, before anything is written; a
-stage that fails raises :class:`pipeline.stages.StageFailed` with the end of its output, and a run
+stage that fails raises :class:`pipeline.run.stages.StageFailed` with the end of its output, and a run
 that fails before any stage wrote a result leaves no directory behind.
 """
 from __future__ import annotations
@@ -26,9 +26,7 @@ from casefile import Case, load_case, load_case_dict
 from casefile.output import write_text
 from casefile.write import case_to_raw, to_toml
 
-from . import stages as stage_mod
-
-
+from pipeline.run import stages as stage_mod
 @dataclass(frozen=True)
 class RunResult:
     """What :func:`run` did: the case, where its results are, and per stage its wall time (s) and

@@ -43,6 +43,6 @@ def case160_sharp():
 @pytest.fixture(scope="session")
 def solutions(case160_sharp):
     """Conjugate results of dca160's sharp tooth (``case160_sharp``) for both methods."""
-    from conjugate.solver import solve
+    from conjugate.envelope.solver import solve
 
     return {m: solve(case160_sharp, m) for m in ("precise", "approximate")}

@@ -1,6 +1,6 @@
 """TEST FIXTURE ONLY (never a result): a CS tooth space that is not the conjugate profile.
 
-Until ``conjugate/cs_profile.py`` exists, the meshing tests need "a chain of Line/Arc
+Until ``conjugate/stages/profile.py`` exists, the meshing tests need "a chain of Line/Arc
 pieces covering one CS pitch". This one is the FS tooth-0 flank placed at the major axis
 of the deformed gear (S1 → S2 by +(0, a)), offset away from the tooth by ``gap`` (arcs
 stay arcs: ρa + gap, ρf − gap; the line moves along its normal), between a tooth-space
@@ -14,9 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from conjugate.curves import Arc, Line
-from conjugate.dca import DCAFlank
-from conjugate.plane import fillet_between, reversed_piece
+from conjugate.geometry.curves import Arc, Line
+from conjugate.geometry.dca import DCAFlank
+from conjugate.geometry.plane import fillet_between, reversed_piece
 from meshing.chain import arc_between, mirror_piece
 
 

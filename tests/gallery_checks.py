@@ -8,11 +8,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from conjugate.arcfit import continuity_margins
-from conjugate.branches import project
-from conjugate.cs_profile import EDGE_SEGMENTS, build_profile, corner_trace, fit_input, near_flank
-from conjugate.envelope import Meshing, to_s2
-from conjugate.solver import solve
+from conjugate.profile.arcfit import continuity_margins
+from conjugate.envelope.branches import project
+from conjugate.stages.profile import EDGE_SEGMENTS, build_profile, corner_trace, fit_input, near_flank
+from conjugate.envelope.meshing import Meshing, to_s2
+from conjugate.envelope.solver import solve
 
 
 @dataclass(frozen=True)
@@ -20,11 +20,11 @@ class Design:
     """One design of a case, computed in memory as the conjugate and profile stages do."""
 
     method: str
-    res: object        # conjugate.solver.ConjugateResult
+    res: object        # conjugate.envelope.solver.ConjugateResult
     q: np.ndarray      # the fitted (flank) conjugate points
     edge: list         # the edge breaks' paths
-    fit: object        # conjugate.arcfit.FitResult
-    ts: object         # conjugate.toothspace.CSToothSpace
+    fit: object        # conjugate.profile.arcfit.FitResult
+    ts: object         # conjugate.profile.toothspace.CSToothSpace
 
 
 def design(case, method: str) -> Design:
@@ -36,7 +36,7 @@ def design(case, method: str) -> Design:
 
 def between_samples(res, n_sub: int = 3) -> tuple[np.ndarray, np.ndarray]:
     """Exact conjugate points between consecutive valid samples of every branch: ``n_sub`` points evenly
-    between each pair (u, x interpolated, then moved onto f = 0 by ``conjugate.branches.project``), in
+    between each pair (u, x interpolated, then moved onto f = 0 by ``conjugate.envelope.branches.project``), in
     S2 (mm); and whether each lies on an edge break (tip round, root fillet) rather than the flank."""
     mesh = Meshing(res.flank, res.kinematics, +1)
     names = res.flank.segment_names

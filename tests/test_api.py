@@ -52,7 +52,7 @@ def test_run_refuses_a_bad_case_before_any_stage(tmp_path):
 
 def test_a_failing_stage_raises_with_its_message(tmp_path):
     from pipeline import api
-    from pipeline.stages import StageFailed
+    from pipeline.run.stages import StageFailed
 
     case = with_overrides(load_case(ROOT / "cases" / "dca160.toml"),
                           {"dca.rho_a": 1e6, "conjugate.methods": ["precise"]})
@@ -65,7 +65,7 @@ def test_a_failing_stage_raises_with_its_message(tmp_path):
 def test_a_stage_run_after_a_failed_one_names_the_stage_to_run(tmp_path):
     """The conjugate stage fails (no usable conjugate); the profile stage run next says to run the
     conjugate stage, instead of a FileNotFoundError."""
-    from pipeline import stages
+    from pipeline.run import stages
     from casefile.write import to_toml
 
     case = with_overrides(load_case(ROOT / "cases" / "dca160.toml"),
@@ -119,8 +119,8 @@ def test_a_case_file_kept_anywhere_runs_from_python(tmp_path):
 
 
 def test_summary_without_results_says_what_to_run(tmp_path, capsys):
-    """pipeline.summary (the end of make case=…) run before the comparison exists: exit 2, naming it."""
-    from pipeline.summary import main
+    """pipeline.report.summary (the end of make case=…) run before the comparison exists: exit 2, naming it."""
+    from pipeline.report.summary import main
 
     assert main([str(ROOT / "cases" / "dca160.toml"), "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err

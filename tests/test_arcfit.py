@@ -1,11 +1,11 @@
-"""CS flank fit (conjugate/arcfit.py) on synthetic chains with known parameters."""
+"""CS flank fit (conjugate/profile/arcfit.py) on synthetic chains with known parameters."""
 import math
 
 import numpy as np
 import pytest
 from shapely.geometry import LineString, Point
 
-from conjugate.arcfit import FlankFit, fit_flank
+from conjugate.profile.arcfit import FlankFit, fit_flank
 
 TRUE = FlankFit(xT=0.29, yT=25.79, alpha=-1.37, L=0.045, rho_c=0.62, rho_v=0.50)
 
@@ -99,7 +99,7 @@ def test_offset_chain_is_the_parallel_curve():
 def test_continuity_margins_bound_the_dip_between_samples():
     """Points on a circle of curvature κ every h: a chain through two samples (here a line, k_chain
     = 0) lies κh²/8 above the arc's midpoint; the margins are at least that."""
-    from conjugate.arcfit import continuity_margins
+    from conjugate.profile.arcfit import continuity_margins
 
     R, h = 0.03, 0.001
     th = np.arange(0, 0.5, h / R)
@@ -125,7 +125,7 @@ def test_continuous_clearance_fit_meets_the_margins_of_its_own_radii():
     """continuous=True: each point clears the fitted chain by the continuity margin for the chain's own
     curvature 1/min(ρc, ρv) of the result (not of a radius assumed beforehand), for any gear size: the
     same noisy points scaled by 0.3 and 1.6 (radii 0.15–0.99 mm) meet it."""
-    from conjugate.arcfit import CLEARANCE_FLOOR_UM, continuity_margins
+    from conjugate.profile.arcfit import CLEARANCE_FLOOR_UM, continuity_margins
 
     for s in (0.3, 1.0, 1.6):
         q = _noisy() * s
@@ -140,7 +140,7 @@ def test_clearance_shift_is_the_smallest_move_that_clears():
     """arcfit.clearance_shift (the profile stage's fit = "lsq"): the least-squares chain moved by δ
     clears every point and keep-out path (with the continuity margins of the moved chain), and by less
     than δ it would not."""
-    from conjugate.arcfit import CLEARANCE_FLOOR_UM, clearance_shift, continuity_margins
+    from conjugate.profile.arcfit import CLEARANCE_FLOOR_UM, clearance_shift, continuity_margins
 
     q = _noisy()
     ko = [chain_points(TRUE, n=200)[::3] + [1e-4, 0.0]]      # a path 0.1 µm off the chain

@@ -1,4 +1,4 @@
-"""Cams beyond the ellipse (conjugate/neutral.py) against independent results.
+"""Cams beyond the ellipse (conjugate/geometry/neutral.py) against independent results.
 
 Independent references: QUADPACK (scipy.integrate.quad) for arc lengths, ∫ρ dφ and areas;
 central differences for derivatives; the closed-form ellipse for an ellipse written as a
@@ -17,8 +17,8 @@ import shapely
 from scipy import integrate
 
 from casefile import CaseError, load_case, load_case_dict
-from conjugate.neutral import GK_NODES, GK_WEIGHTS, G7_WEIGHTS, Ellipse, FourArcCam, FourierCam, gk15
-from conjugate.solver import solve
+from conjugate.geometry.neutral import GK_NODES, GK_WEIGHTS, G7_WEIGHTS, Ellipse, FourArcCam, FourierCam, gk15
+from conjugate.envelope.solver import solve
 
 ROOT = Path(__file__).resolve().parent.parent
 BASE = tomllib.loads((ROOT / "cases" / "dca160.toml").read_text())
@@ -222,7 +222,7 @@ def test_points_on_swept_boundary(cam_solutions, shape, method):
     tooth polygons every 0.02°, outline chords of 2 µm: sagitta 0.7 nm on ρ ≥ 0.63 mm — measured
     0.0007 µm for every shape; the issue's bound 0.05 µm), covered ones inside it; every branch point
     is a root (|f| < 1e-9) or, on a cam-join connector, lies where f jumps across zero."""
-    from conjugate.envelope import Meshing
+    from conjugate.envelope.meshing import Meshing
     from test_conjugate_zones import swept_region
 
     res = cam_solutions[(shape, method)]
@@ -314,7 +314,7 @@ def test_four_arc_zone_bounds_stable_under_doubled_seeding(method, join_deg):
 
 def test_left_flank_mirrors_right_on_a_four_arc_cam():
     """Independent left-flank computation (side −1) gives the mirrored zones on a cam with joins."""
-    from conjugate.solver import solve_flank
+    from conjugate.envelope.solver import solve_flank
 
     c = load_case(ROOT / "cases" / "dca160_fourarc.toml")
     right = [z for z in solve(c, "precise").zones if z.flank == "right"]
@@ -404,12 +404,12 @@ def test_backlash_at_the_cam_joins_against_the_single_tooth_pose():
     φ1 = φj directly (dense polylines, chord error < 2e-7 mm)."""
     from shapely.geometry import LineString
 
-    from conjugate.backlash import fs_tooth_pieces
-    from conjugate.backlash_stage import join_events
-    from conjugate.cs_profile import build_profile
-    from conjugate.curves import sample_chain
-    from conjugate.dca import DCAFlank
-    from conjugate.kinematics import Kinematics, rotate
+    from conjugate.backlash.cycle import fs_tooth_pieces
+    from conjugate.stages.backlash import join_events
+    from conjugate.stages.profile import build_profile
+    from conjugate.geometry.curves import sample_chain
+    from conjugate.geometry.dca import DCAFlank
+    from conjugate.motion.kinematics import Kinematics, rotate
 
     c = case_with({"shape": "four_arc", "join_deg": 65.0})
     res = solve(c, "precise")
@@ -429,7 +429,7 @@ def test_backlash_at_the_cam_joins_against_the_single_tooth_pose():
 
 def test_cam_study_variants_validate():
     """cases/studies/cam_shapes.toml: one variant per shape, every variant a valid case."""
-    from pipeline.study import load_study
+    from pipeline.studies.study import load_study
 
     st = load_study(ROOT / "cases" / "studies" / "cam_shapes.toml")
     assert sorted(v.overrides["cam.shape"] for v in st.variants) == ["cosine", "ellipse", "four_arc", "fourier"]

@@ -104,7 +104,7 @@ def test_a_utf8_byte_order_mark_is_accepted(tmp_path):
 def test_dca160_in_module_units_is_dca160(case160):
     """Every number of the resolved case equals dca160's to round-off (v/m·m: ≤ 2 ulp), and the
     precise conjugate zones are the same to the solver's zone accuracy (zone_tol_deg = 1e-6°)."""
-    from conjugate.solver import solve
+    from conjugate.envelope.solver import solve
 
     mod = load_case_dict(in_module_units(BASE), source="module.toml")
     a, b = numbers(mod), numbers(case160)
@@ -282,14 +282,14 @@ def test_memory_exhausting_sizes_are_refused_with_the_estimate():
 
 
 def test_the_memory_instrument_measures_a_known_allocation():
-    """pipeline.stage_memory (the bench behind the model: ``python -m pipeline.stage_memory``) reads a
+    """pipeline.qa.stage_memory (the bench behind the model: ``python -m pipeline.qa.stage_memory``) reads a
     child's peak RSS: a child that fills 300 MiB peaks at that plus the interpreter (≈ 10 MB), and
     its fitted line through exact points is exact. The caller holds 400 MiB more than the child
     needs: a child forked straight from it would inherit that high-water mark (the kernel keeps it
     across exec), so the reading must be the child's own."""
     import sys
 
-    from pipeline.stage_memory import fit_line, peak_rss
+    from pipeline.qa.stage_memory import fit_line, peak_rss
 
     ballast = bytearray(700 * 2**20)
     ballast[::4096] = b"x" * len(ballast[::4096])
@@ -316,9 +316,9 @@ def test_stage_input_names_the_stage_that_writes_a_missing_file(tmp_path, case16
 
 
 def test_a_design_searched_from_a_module_units_tooth_is_written_in_mm():
-    """pipeline.optimise writes the design's [dca] in mm (the search works on the resolved case):
+    """pipeline.optimise.search writes the design's [dca] in mm (the search works on the resolved case):
     a base file in module units must not pass its unit on to those numbers."""
-    from pipeline.optimise import design_raw, make_problem
+    from pipeline.optimise.search import design_raw, make_problem
 
     problem = make_problem(in_module_units(BASE), "module.toml")
     raw = design_raw(problem, problem.x0, "d", {"mfg": {"root_fillet_mm": 0.02}}, "a design")

@@ -1,9 +1,9 @@
-"""The comparison's answers to the paper's three claims (pipeline/compare.py, pipeline/metrics.py),
+"""The comparison's answers to the paper's three claims (pipeline/report/compare.py, pipeline/report/metrics.py),
 on hand-made summaries with known answers."""
 import math
 
-from pipeline.compare import claims
-from pipeline.metrics import main_teeth, main_teeth_metrics
+from pipeline.report.compare import claims
+from pipeline.report.metrics import main_teeth, main_teeth_metrics
 
 
 def _detail(forces, peaks, root):

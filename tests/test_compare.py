@@ -16,7 +16,7 @@ def _summary(root_max: float) -> dict:
 def test_root_safety_factor_is_yield_over_root_stress(tmp_path):
     """fea.yield_fs / max root σ1 per design, from each design's fea/summary.json; a case that runs one
     design (conjugate.methods = ["precise"]) compares without the other."""
-    from pipeline.compare import compare, markdown
+    from pipeline.report.compare import compare, markdown
 
     case = with_overrides(load_case(ROOT / "cases" / "dca160.toml"), {"conjugate.methods": ["precise"]})
     fea = tmp_path / "dca160" / "precise" / "fea"

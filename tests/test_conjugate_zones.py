@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 import shapely
 
-from conjugate.dca import DCAFlank
-from conjugate.envelope import Meshing, to_s2
-from conjugate.solver import solve, solve_flank
+from conjugate.geometry.dca import DCAFlank
+from conjugate.envelope.meshing import Meshing, to_s2
+from conjugate.envelope.solver import solve, solve_flank
 
 @pytest.fixture(scope="module")
 def case160(case160_sharp):
@@ -165,7 +165,7 @@ def test_no_root_missed_by_the_tracer(solutions, method):
     """Brute force: every sign change of f(u, ·) on a dense x grid, at many u, lies on a traced branch."""
     res = solutions[method]
     mesh = Meshing(res.flank, res.kinematics, 1)
-    from conjugate.branches import solve_x
+    from conjugate.envelope.branches import solve_x
 
     u = np.linspace(0, res.flank.length, 97)
     x = np.linspace(-np.pi / 2, np.pi / 2, 20001)

@@ -5,8 +5,8 @@ import contourpy
 import numpy as np
 import pytest
 
-from conjugate import branches as B
-from conjugate.continuation import Continuation
+from conjugate.envelope import branches as B
+from conjugate.envelope.continuation import Continuation
 
 
 def circle(c=(0.0, 0.0), r=0.5):

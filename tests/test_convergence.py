@@ -1,7 +1,7 @@
-"""pipeline.convergence on synthetic summaries whose answers are known by construction."""
+"""pipeline.studies.convergence on synthetic summaries whose answers are known by construction."""
 import numpy as np
 
-from pipeline.convergence import convergence, level_row, markdown
+from pipeline.studies.convergence import convergence, level_row, markdown
 
 
 def _summary(scale: float, loaded: int, z: int = 8) -> dict:
@@ -44,7 +44,7 @@ def test_criterion_fails_beyond_two_percent():
 
 def test_hertz_half_width():
     """b = 2F/(π p0 b_w): 100 N over 10 mm at p0 = 2·10/(π·0.01) MPa gives b = 10 µm."""
-    from pipeline.convergence import hertz_half_width_um
+    from pipeline.studies.convergence import hertz_half_width_um
 
     assert np.isclose(hertz_half_width_um(100.0, 2 * 10 / (np.pi * 0.01), 10.0), 10.0)
 
@@ -56,7 +56,7 @@ def _claim_row(body: float, root: float, cv: float) -> dict:
 def test_claim_convergence_verdicts_on_every_mesh():
     """Each claim is judged on every level; converged = same verdict on default and fine and each
     design's metric within 5 % (here: 1 %); a verdict that flips on the fine mesh is not converged."""
-    from pipeline.convergence import claim_convergence
+    from pipeline.studies.convergence import claim_convergence
 
     a = {"default": _claim_row(500.0, 320.0, 0.40), "fine": _claim_row(505.0, 323.2, 0.404)}
     p = {"default": _claim_row(300.0, 308.0, 0.20), "fine": _claim_row(303.0, 311.08, 0.202)}
@@ -85,8 +85,8 @@ def test_claim_status_reaches_the_comparison_of_the_same_case_only(tmp_path):
 
     from casefile import load_case, with_overrides
     from casefile.schema import case_to_dict
-    from pipeline.compare import compare
-    from pipeline.convergence import case_key, claim_status
+    from pipeline.report.compare import compare
+    from pipeline.studies.convergence import case_key, claim_status
 
     root = Path(__file__).resolve().parent.parent
     case = load_case(root / "cases" / "dca160.toml")

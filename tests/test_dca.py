@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 import shapely
 
-from conjugate.curves import sample_chain
-from conjugate.dca import DCAFlank
+from conjugate.geometry.curves import sample_chain
+from conjugate.geometry.dca import DCAFlank
 
 
 @pytest.fixture(scope="module")

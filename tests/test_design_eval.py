@@ -1,6 +1,6 @@
 """The in-memory design evaluation against the pipeline's own stages and brute force.
 
-``conjugate/design_eval.py`` runs the conjugate and profile stages' functions and computes the backlash
+``pipeline/optimise/evaluate.py`` runs the conjugate and profile stages' functions and computes the backlash
 over the engagement sector; these tests show it gives the stages' numbers (zones, fit, backlash
 statistics) on the case's rounded tooth, with and without ``cs_profile.offset``, that the sector's
 backlash map is the stage's, and that the new quantities (continuous minimum gap, tip clearance, root
@@ -16,15 +16,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conjugate.backlash import fs_tooth_pieces, statistics, tooth_poses
-from conjugate.backlash_sector import (SectorGap, engaged_backlash, lattice_step_deg, quarter_check,
+from conjugate.backlash.cycle import fs_tooth_pieces, statistics, tooth_poses
+from conjugate.backlash.sector import (SectorGap, engaged_backlash, lattice_step_deg, quarter_check,
                                        two_space_pieces)
-from conjugate.cs_profile import build_profile
-from conjugate.design_eval import EvalSettings, evaluate
-from conjugate.distance import Chain, chain_gap
-from conjugate.fastkin import TabulatedEllipse, precise_kinematics
-from conjugate.kinematics import Ellipse
-from conjugate.manufacture import ToothBlank
+from conjugate.stages.profile import build_profile
+from pipeline.optimise.evaluate import EvalSettings, evaluate
+from conjugate.geometry.distance import Chain, chain_gap
+from conjugate.motion.tabulated import TabulatedEllipse, precise_kinematics
+from conjugate.motion.kinematics import Ellipse
+from conjugate.geometry.manufacture import ToothBlank
 
 @pytest.fixture(scope="module")
 def case160(case160_sharp):
@@ -61,9 +61,9 @@ def rounded_stages():
     1° WG steps (lattice 0.1125° for 160/162) keeps the stage cheap; the comparison needs only the
     same lattice on both sides."""
     from casefile import load_case
-    from conjugate.backlash_stage import run_design
-    from conjugate.cs_profile import fit_input
-    from conjugate.solver import solve
+    from conjugate.stages.backlash import run_design
+    from conjugate.stages.profile import fit_input
+    from conjugate.envelope.solver import solve
 
     base = load_case(Path(__file__).resolve().parent.parent / "cases" / "dca160.toml")
     base = dataclasses.replace(base, backlash=dataclasses.replace(base.backlash, step_deg=1.0))
@@ -145,7 +145,7 @@ def test_engaged_statistics_equal_stage(case160, solutions, precise_design):
     """Statistics over the uniform φ grid of the stage's lattice spacing (0.028125° for dca160) equal
     the backlash stage's (run_design: 230 400 pairs) to 2e-8 µm (the tabulated arc length, see
     above), and the counts match."""
-    from conjugate.backlash_stage import run_design
+    from conjugate.stages.backlash import run_design
 
     _, _, ts = precise_design
     zones = [tuple(z.phi1_deg) for z in solutions["precise"].zones if z.flank == "right"]
@@ -193,8 +193,8 @@ def test_tip_clearance_against_shapely(case160, precise_design):
     shapely = pytest.importorskip("shapely")
     from shapely.geometry import LineString
 
-    from conjugate.curves import sample_chain
-    from conjugate.kinematics import rotate
+    from conjugate.geometry.curves import sample_chain
+    from conjugate.motion.kinematics import rotate
 
     _, _, ts = precise_design
     kin = precise_kinematics(case160)
@@ -214,7 +214,7 @@ def test_tip_clearance_against_shapely(case160, precise_design):
 
 @pytest.mark.parametrize("rf", [0.005, 0.012, 0.02, 0.026])
 def test_root_land_matches_meshing(case160, rf):
-    """Root land, tip thickness and the tip flat of conjugate.manufacture against the FS ring that
+    """Root land, tip thickness and the tip flat of conjugate.geometry.manufacture against the FS ring that
     meshing.fs_geometry builds (1e-12 mm), and the largest fillet against meshing's (1e-10 mm)."""
     from meshing.fs_geometry import fs_tooth, max_root_fillet
 

@@ -1,4 +1,4 @@
-"""Exact chain distance (conjugate/distance.py) and the backlash cycle (conjugate/backlash.py)."""
+"""Exact chain distance (conjugate/geometry/distance.py) and the backlash cycle (conjugate/backlash/cycle.py)."""
 import dataclasses
 import math
 
@@ -7,15 +7,15 @@ import pytest
 from shapely.geometry import LineString
 
 from casefile import load_case
-from conjugate.arcfit import fit_flank
-from conjugate.backlash import (arc_length, backlash_map, engaged_mask, fs_tooth_pieces, phi1_of_undeformed,
+from conjugate.profile.arcfit import fit_flank
+from conjugate.backlash.cycle import (arc_length, backlash_map, engaged_mask, fs_tooth_pieces, phi1_of_undeformed,
                                 statistics, tooth_poses)
-from conjugate.curves import Line, sample_chain
-from conjugate.dca import DCAFlank
-from conjugate.distance import Chain, chain_gap
-from conjugate.kinematics import Ellipse, Kinematics, rotate
-from conjugate.solver import solve
-from conjugate.toothspace import CSToothSpace
+from conjugate.geometry.curves import Line, sample_chain
+from conjugate.geometry.dca import DCAFlank
+from conjugate.geometry.distance import Chain, chain_gap
+from conjugate.motion.kinematics import Ellipse, Kinematics, rotate
+from conjugate.envelope.solver import solve
+from conjugate.profile.toothspace import CSToothSpace
 
 _C = load_case("cases/dca160.toml")
 CASE = dataclasses.replace(_C, dca=dataclasses.replace(_C.dca, tip_round=0.0))   # the spec's sharp tooth
@@ -29,7 +29,7 @@ def precise():
     res = solve(CASE, "precise")
     p = res.points()
     q = np.column_stack([p["x2"], p["y2"]])
-    from conjugate.cs_profile import build_profile
+    from conjugate.stages.profile import build_profile
 
     fr, ts = build_profile(CASE, "precise", q)     # as the pipeline does (clearance + tip-corner trace)
     zones = [z.phi1_deg for z in res.zones if z.flank == "right"]
@@ -63,7 +63,7 @@ def test_against_shapely_brute_force(precise):
 
 def test_two_circles_analytic():
     """A disc of radius 1 inside a circular hole of radius 2: gap = 2 − (|Δc| + 1), exactly."""
-    from conjugate.curves import Arc
+    from conjugate.geometry.curves import Arc
     hole = (Arc((0.0, 0.0), 2.0, math.pi, 0.0), Arc((0.0, 0.0), 2.0, 0.0, -math.pi))   # clockwise: free inside
     disc = (Arc((0.0, 0.0), 1.0, -math.pi / 2, math.pi / 2), Arc((0.0, 0.0), 1.0, math.pi / 2, 1.5 * math.pi))
     A, B = Chain.from_pieces(disc, "right"), Chain.from_pieces(hole, "right")
@@ -132,7 +132,7 @@ def test_clearance_fit_keeps_clear_of_conjugate_points_and_tip_corner(precise):
     """The clearance fit cuts neither a conjugate point nor the FS tip-corner trace (which
     bounds the swept region beyond zone II's tip end); without the corner constraint the fitted
     convex arc cuts that trace (this is what the constraint is for)."""
-    from conjugate.cs_profile import build_profile, keep_out_points
+    from conjugate.stages.profile import build_profile, keep_out_points
 
     p, q, *_ = precise
     ko = keep_out_points(CASE, "precise", q)

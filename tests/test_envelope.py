@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from conjugate.dca import DCAFlank
-from conjugate.envelope import Meshing, to_s2
-from conjugate.kinematics import Kinematics, rotate
+from conjugate.geometry.dca import DCAFlank
+from conjugate.envelope.meshing import Meshing, to_s2
+from conjugate.motion.kinematics import Kinematics, rotate
 
 
 @pytest.mark.parametrize("method", ["precise", "approximate"])

@@ -6,7 +6,7 @@ import pytest
 
 from casefile import load_case
 
-from conjugate.kinematics import Ellipse
+from conjugate.motion.kinematics import Ellipse
 from fem import elasticity, meshes
 from fem.constraints import ConstraintBuilder, mean_motion_rows
 from fem.contact import ContactPair
@@ -21,7 +21,7 @@ R_M, A, T = 24.745, 24.745 + 0.3175, 0.55
 
 def test_cam_signed_distance_against_dense_contour():
     """Gap, normal and foot point against the distance to a 2·10⁶-segment polyline of
-    conjugate.kinematics.Ellipse.contour (independent code path; chord sagitta ~3e-11 mm)."""
+    conjugate.motion.kinematics.Ellipse.contour (independent code path; chord sagitta ~3e-11 mm)."""
     cam = CamContour.grown(R_M, A, T / 2, 1.0)
     ell = Ellipse(cam.a, cam.b, R_M)
     phi = np.linspace(-np.pi, np.pi, 2_000_001)

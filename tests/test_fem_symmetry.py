@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from conjugate.curves import Arc
+from conjugate.geometry.curves import Arc
 from fem import elasticity, meshes
 from fem.constraints import ConstraintBuilder, mean_motion_rows
 from fem.contact import ContactPair
@@ -76,7 +76,7 @@ def test_half_turn_pairs_reject_an_unsymmetric_mesh():
 
 def test_cam_point_symmetry(case160):
     """The case's elliptic cam is point-symmetric; a circle 1 µm off the centre is not."""
-    from conjugate.neutral import NeutralCurve
+    from conjugate.geometry.neutral import NeutralCurve
 
     assert case160.neutral.is_point_symmetric(case160.gear.t / 2)
 

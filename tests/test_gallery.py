@@ -1,4 +1,4 @@
-"""The gear gallery (cases/gallery/, pipeline/gallery.py) through the stages up to the mesh's checks.
+"""The gear gallery (cases/gallery/, pipeline/studies/gallery.py) through the stages up to the mesh's checks.
 
 Per gear (both designs, computed in memory as the stages do): the conjugate zones exist, the CS fit's
 guarantee holds between the samples it was fitted to (``gallery_checks.guarantee_violations``: exact
@@ -19,21 +19,20 @@ import math
 import pytest
 
 from casefile import load_case
-from pipeline import gallery
-
+from pipeline.studies import gallery
 from gallery_checks import design, guarantee_violations
 
 NAMES = [g.name for g in gallery.GEARS]
 
 
 def test_gallery_files_are_current():
-    """cases/gallery/*.toml are what ``python -m pipeline.gallery write`` writes (the generator is the
+    """cases/gallery/*.toml are what ``python -m pipeline.studies.gallery write`` writes (the generator is the
     source: GEARS, dca160's tooth in modules, the root-fillet rule), and the gallery spans the issue's
     ranges: module 0.1–0.5 mm, zf 100–300, w0* 0.95–1.05, both cams, ≥ 10 gears."""
     ref = gallery.reference()
     for g in gallery.GEARS:
         path = gallery.GALLERY_DIR / f"{g.name}.toml"
-        assert path.read_text() == gallery.case_text(g, "mm", ref), f"{path}: rerun python -m pipeline.gallery write"
+        assert path.read_text() == gallery.case_text(g, "mm", ref), f"{path}: rerun python -m pipeline.studies.gallery write"
     ms, zs, ws = ([getattr(g, a) for g in gallery.GEARS] for a in ("m", "zf", "w0_star"))
     assert len(gallery.GEARS) >= 10 and {g.cam for g in gallery.GEARS} == {"ellipse", "cosine"}
     assert min(ms) == 0.1 and max(ms) == 0.5 and min(zs) == 100 and max(zs) == 300
@@ -52,13 +51,13 @@ def test_gallery_tooth_is_dca160s_in_modules():
 
 @pytest.mark.parametrize("name", NAMES)
 def test_gallery_gear_through_the_mesh_checks(name):
-    from conjugate.backlash import fs_tooth_pieces
-    from conjugate.backlash_sector import SectorGap, continuous_min, two_space_pieces
-    from conjugate.dca import DCAFlank
-    from conjugate.distance import Chain
-    from conjugate.kinematics import Kinematics
-    from conjugate.cs_profile import build_profile
-    from conjugate.toothspace import MIN_PIECE_M
+    from conjugate.backlash.cycle import fs_tooth_pieces
+    from conjugate.backlash.sector import SectorGap, continuous_min, two_space_pieces
+    from conjugate.geometry.dca import DCAFlank
+    from conjugate.geometry.distance import Chain
+    from conjugate.motion.kinematics import Kinematics
+    from conjugate.stages.profile import build_profile
+    from conjugate.profile.toothspace import MIN_PIECE_M
     from meshing.build import prepare
     from meshing.cs_geometry import CSRing
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from conjugate.kinematics import Ellipse, Kinematics
+from conjugate.motion.kinematics import Ellipse, Kinematics
 
 
 @pytest.fixture(scope="module")

@@ -14,8 +14,8 @@ import pytest
 import shapely
 
 from casefile import CaseError, load_case, load_case_dict
-from conjugate.curves import Arc, Line, sample_chain
-from conjugate.kinematics import Kinematics, rotate
+from conjugate.geometry.curves import Arc, Line, sample_chain
+from conjugate.motion.kinematics import Kinematics, rotate
 from meshing.build import cam_area, cam_points, prepare
 from meshing.chain import check_closed, distance_to_piece, signed_area
 from meshing.cs_geometry import CSRing
@@ -225,7 +225,7 @@ def test_bad_cs_chains_are_caught(case):
 def test_cs_tooth_spaces_that_overlap_are_caught(case):
     """A tooth space scaled wider than one pitch crosses its neighbours."""
     ts = fixture_tooth_space(case, gap=0.05, depth=0.4)
-    from conjugate.plane import rot
+    from conjugate.geometry.plane import rot
 
     half = math.pi / case.gear.zc
     a = 1.6   # stretch the angles of every point by 1.6 about the axis, then clip to the pitch ends
@@ -402,7 +402,7 @@ def test_default_cs_outer_radius_follows_the_gear(case):
     import dataclasses
 
     from meshing.cs_geometry import OUTER_PITCH_RATIO, default_outer_radius, outer_radius
-    from pipeline.scaling import scaled
+    from pipeline.studies.scaling import scaled
 
     r = default_outer_radius(case)
     assert r == pytest.approx(OUTER_PITCH_RATIO * case.gear.r_p)
@@ -412,7 +412,7 @@ def test_default_cs_outer_radius_follows_the_gear(case):
     cs = CSRing.from_tooth_space(fixture_tooth_space(auto), auto)
     assert cs.outer_radius == r
     thick = dataclasses.replace(auto, gear=dataclasses.replace(auto.gear, t=2.0))
-    from conjugate.dca import DCAFlank
+    from conjugate.geometry.dca import DCAFlank
 
     bottom = thick.neutral.major_radius + DCAFlank.from_case(thick).y_tip + thick.cs_profile.c_tip
     assert default_outer_radius(thick) == pytest.approx(bottom + 8.0)
@@ -421,14 +421,14 @@ def test_default_cs_outer_radius_follows_the_gear(case):
 def test_short_cs_piece_is_refused_before_gmsh(case):
     """A tooth-space piece shorter than MIN_PIECE_M·m is refused by the ring's checks with its name and
     length (the profile stage never builds one; gmsh would mesh it with degenerate triangles)."""
-    from conjugate.toothspace import MIN_PIECE_M
+    from conjugate.profile.toothspace import MIN_PIECE_M
     from meshing.build import prepare
 
     ts = fixture_tooth_space(case)
     p = list(ts.pieces)
     arc = p[-1]                                         # the tip arc: cut it to 0.5·MIN_PIECE_M·m
     th = 0.5 * MIN_PIECE_M * case.gear.m / arc.radius
-    from conjugate.curves import Arc as _Arc
+    from conjugate.geometry.curves import Arc as _Arc
 
     short = _Arc(arc.center, arc.radius, arc.theta1 + math.copysign(th, arc.theta0 - arc.theta1), arc.theta1)
     long_ = _Arc(p[-2].center, p[-2].radius, p[-2].theta0, p[-2].theta1)   # unchanged neighbour

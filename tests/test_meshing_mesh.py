@@ -237,7 +237,7 @@ def test_real_profiles(case, method):
 
 def test_contact_patch_refinement(case, tmp_path):
     """A contact patch (gmsh Ball field) refines the flank facets inside it to its size and leaves
-    the mesh away from it as it was (pipeline/refine.py's second pass)."""
+    the mesh away from it as it was (pipeline/studies/refine.py's second pass)."""
     fs, cs, _ = prepare(case, fixture_tooth_space(case))
     sizes = sizes_for(case, fs.root_fillet.length, "coarse")
     base = tmp_path / "base.msh"

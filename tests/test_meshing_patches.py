@@ -15,11 +15,11 @@ import pytest
 import shapely
 
 from casefile import load_case
-from conjugate.curves import sample_chain
+from conjugate.geometry.curves import sample_chain
 from meshing import load
 from meshing.build import mesh_design, prepare
 from meshing.fs_geometry import fs_tooth
-from conjugate.plane import rot
+from conjugate.geometry.plane import rot
 from meshing.chain import polar_angle
 from meshing.interference import assembly_poses
 from meshing.patches import tip_contact_patches, tip_gaps, tip_points_s1

@@ -18,8 +18,9 @@ import numpy as np
 import pytest
 
 from casefile import CaseError, case_hash, load_case, load_case_dict
-from conjugate.design_eval import evaluate, manufacturability
-from pipeline.optimise import constraints, make_problem, optimise, score, verification_settings
+from pipeline.optimise.evaluate import evaluate, manufacturability
+from pipeline.optimise.objective import constraints, score
+from pipeline.optimise.search import make_problem, optimise, verification_settings
 
 ROOT = Path(__file__).resolve().parent.parent
 BASE = tomllib.loads((ROOT / "cases" / "dca160.toml").read_text())
@@ -129,10 +130,10 @@ def test_interference_and_tip_round_checks_are_live(mfg):
     finds the overlap and the constraint rejects it; the "lsq" design the stages build from it (moved
     clear by its deepest cut, ``cs_profile.build_profile``) is accepted. A tip round too large to fit
     is caught."""
-    from conjugate.cs_profile import build_profile, fit_input
-    from conjugate.design_eval import as_designed, backlash_step
-    from conjugate.solver import solve
-    from conjugate.toothspace import CSToothSpace
+    from conjugate.stages.profile import build_profile, fit_input
+    from pipeline.optimise.evaluate import as_designed, backlash_step
+    from conjugate.envelope.solver import solve
+    from conjugate.profile.toothspace import CSToothSpace
 
     case, problem, ev = mfg
     o, m, st = case.optimise, case.gear.m, problem.settings
@@ -169,7 +170,7 @@ def test_killed_run_resumes_from_its_cache(tmp_path):
     case = _tiny(tmp_path)
     cache = tmp_path / "results" / "optimise" / "tiny" / "evaluations.jsonl"
     env = {**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1"}
-    proc = subprocess.Popen([sys.executable, "-m", "pipeline.optimise", str(case), "--serial", "--results",
+    proc = subprocess.Popen([sys.executable, "-m", "pipeline.optimise.search", str(case), "--serial", "--results",
                              str(tmp_path / "results"), "--cases", str(tmp_path)], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
@@ -258,7 +259,7 @@ def test_optional_section_keeps_the_case_hash():
 
 def test_cache_key_ignores_the_objective_and_search_settings():
     """Evaluations are reusable across objectives and search settings, not across evaluation settings."""
-    from pipeline.optimise import Cache
+    from pipeline.optimise.search import Cache
 
     raw = copy.deepcopy(BASE)
     raw["optimise"] = {"objective": "contact"}

@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from casefile import load_case
-from conjugate.arcfit import FlankFit, fit_flank
-from conjugate.toothspace import CSToothSpace
-from pipeline.scaling import scaled
+from conjugate.profile.arcfit import FlankFit, fit_flank
+from conjugate.profile.toothspace import CSToothSpace
+from pipeline.studies.scaling import scaled
 
 from test_arcfit import chain_points
 
@@ -29,7 +29,7 @@ def test_profile_comparison_frames_the_flank_of_any_gear(s):
     whose flanks lie nowhere near dca160's (the panel had fixed axes x 0.15–0.55, y 25.45–26.05 mm)."""
     import matplotlib.pyplot as plt
 
-    from conjugate.cs_profile import compare_figure
+    from conjugate.stages.profile import compare_figure
 
     case = CASE if s == 1.0 else scaled(CASE, s)
     data = _data(case, s)
@@ -49,8 +49,8 @@ def test_backlash_map_colour_range_is_its_own_data():
     centre of the diverging map, also without interference."""
     import matplotlib.pyplot as plt
 
-    from conjugate.backlash import BacklashMap, engaged_mask
-    from conjugate.backlash_stage import colour_range, map_figure
+    from conjugate.backlash.cycle import BacklashMap, engaged_mask
+    from conjugate.stages.backlash import colour_range, map_figure
 
     rng = np.random.default_rng(0)
     zf, n = 40, 90

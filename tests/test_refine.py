@@ -1,9 +1,9 @@
-"""pipeline.refine.contact_patches on synthetic pressure fields whose patches are known."""
+"""pipeline.studies.refine.contact_patches on synthetic pressure fields whose patches are known."""
 import math
 
 import numpy as np
 
-from pipeline.refine import contact_patches
+from pipeline.studies.refine import contact_patches
 
 
 def _polar(r, ang_deg):
@@ -37,7 +37,7 @@ def test_passes_table_side_by_side():
     sys.path.insert(0, str(Path(__file__).parent))
     from test_convergence import _summary
 
-    from pipeline.refine import passes_table
+    from pipeline.studies.refine import passes_table
 
     t = passes_table(_summary(1.0, 1), _summary(2.0, 1))
     assert t["fs_vm_max_mpa"] == (500.0, 1000.0) and t["loaded_pairs"] == (4, 4)

@@ -10,8 +10,8 @@ import os
 
 import pytest
 
-from pipeline.metrics import FEA_KEYS
-from pipeline.regress import GOLDEN, differences, run_coarse, tolerance
+from pipeline.report.metrics import FEA_KEYS
+from pipeline.qa.regress import GOLDEN, differences, run_coarse, tolerance
 
 
 def test_tolerance_policy_flags_real_changes():
@@ -65,7 +65,7 @@ def _a_state_that_does_not_converge_ends_in_failed_json(tmp_path):
 
     import tomli_w
 
-    from pipeline.regress import ROOT, coarse_case_raw
+    from pipeline.qa.regress import ROOT, coarse_case_raw
 
     raw = coarse_case_raw()
     raw.setdefault("advanced", {}).setdefault("fea", {}).update({"newton_max_iter": 2, "max_cutbacks": 0})

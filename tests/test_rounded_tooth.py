@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 import shapely
 
-from conjugate.curves import Arc, sample_chain
-from conjugate.dca import DCAFlank, RoundedDCAFlank
-from conjugate.envelope import Meshing, to_s2
+from conjugate.geometry.curves import Arc, sample_chain
+from conjugate.geometry.dca import DCAFlank, RoundedDCAFlank
+from conjugate.envelope.meshing import Meshing, to_s2
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +30,7 @@ def sharp_case(case160):
 
 @pytest.fixture(scope="module")
 def rounded(rounded_case):
-    from conjugate.solver import solve
+    from conjugate.envelope.solver import solve
 
     return {m: solve(rounded_case, m) for m in ("precise", "approximate")}
 
@@ -180,7 +180,7 @@ def test_zones_name_the_round(rounded, method):
 def _dense_valid(res, per_step=8):
     """Exact conjugate points between every pair of consecutive valid samples of every branch
     (Newton on the exact meshing function at intermediate u), with the samples' segment names."""
-    from conjugate.branches import solve_x
+    from conjugate.envelope.branches import solve_x
 
     mesh = Meshing(res.flank, res.kinematics, 1)
     out, seg = [], []
@@ -201,7 +201,7 @@ def _dense_valid(res, per_step=8):
 
 @pytest.fixture(scope="module")
 def rounded_profile(rounded_case, rounded):
-    from conjugate.cs_profile import build_profile, fit_input
+    from conjugate.stages.profile import build_profile, fit_input
 
     qf, edge = fit_input(rounded["precise"])
     fr, ts = build_profile(rounded_case, "precise", qf, edge)
@@ -211,8 +211,8 @@ def rounded_profile(rounded_case, rounded):
 def test_fit_input_is_what_the_profile_stage_reads(tmp_path, rounded, rounded_profile):
     """The in-memory fit input (benchmarks, the Python API) equals the stage's: the conjugate stage's
     cs_conjugate.csv read back and split (written with 15 significant digits, hence 1e-12 mm)."""
-    from conjugate.cs_profile import load_conjugate_points, split_edge_points
-    from conjugate.output import write_conjugate
+    from conjugate.stages.profile import load_conjugate_points, split_edge_points
+    from conjugate.stages.conjugate_output import write_conjugate
 
     write_conjugate(rounded["precise"], tmp_path, seconds=0.0)
     q, edge = split_edge_points(*load_conjugate_points(tmp_path / "cs_conjugate.csv", with_segments=True))
@@ -243,10 +243,10 @@ def test_clearance_fit_holds_between_samples(rounded, rounded_profile):
 def test_backlash_of_rounded_design_nonnegative_continuously(rounded_case, rounded_profile):
     """Gap ≥ 0 over the whole quarter cycle: sampled every 0.05° and every local minimum refined to
     1e-9 rad (``continuous_min``), near the major axis against one CS space, beyond 60° against two."""
-    from conjugate.backlash import fs_tooth_pieces
-    from conjugate.backlash_sector import SectorGap, continuous_min, two_space_pieces
-    from conjugate.distance import Chain
-    from conjugate.kinematics import Kinematics
+    from conjugate.backlash.cycle import fs_tooth_pieces
+    from conjugate.backlash.sector import SectorGap, continuous_min, two_space_pieces
+    from conjugate.geometry.distance import Chain
+    from conjugate.motion.kinematics import Kinematics
 
     _, _, _, ts = rounded_profile
     kin = Kinematics.from_case(rounded_case, "precise")

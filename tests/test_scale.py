@@ -1,4 +1,4 @@
-"""Scale invariance (pipeline/scaling.py): a gear scaled by k in every in-plane length is the same gear.
+"""Scale invariance (pipeline/studies/scaling.py): a gear scaled by k in every in-plane length is the same gear.
 
 The gallery's first gear (g01: m = 0.1 mm, zf = 100, the cheapest) and its copies at k = 0.5 and 2
 (exact in binary: no round-off in the scaling) and 1.3 (zones and backlash only):
@@ -13,7 +13,7 @@ The gallery's first gear (g01: m = 0.1 mm, zf = 100, the cheapest) and its copie
   gear's gmsh test) have element counts within 1 % per body, pass the quality thresholds and their
   exact areas scale by 16.
 
-The FEA's part, the stresses (face width fixed, torque × k²), is the bench ``python -m pipeline.gallery
+The FEA's part, the stresses (face width fixed, torque × k²), is the bench ``python -m pipeline.studies.gallery
 scale`` (three coarse FEAs; docs/validation.md); here its premise is tested cheaply:
 the plane-stress stiffness of a scaled model is the same matrix and the stresses of the scaled model
 under forces × k are the same (``test_fe_stiffness_and_stresses_are_scale_invariant``).
@@ -26,8 +26,8 @@ import numpy as np
 import pytest
 
 from casefile import load_case
-from pipeline import gallery
-from pipeline.scaling import length_keys_complete, scaled
+from pipeline.studies import gallery
+from pipeline.studies.scaling import length_keys_complete, scaled
 
 from gallery_checks import design
 
@@ -59,11 +59,11 @@ def test_scaled_case_scales_every_length(gear):
 
 
 def _gap(case, d, phi1):
-    from conjugate.backlash import fs_tooth_pieces
-    from conjugate.backlash_sector import SectorGap, two_space_pieces
-    from conjugate.dca import DCAFlank
-    from conjugate.distance import Chain
-    from conjugate.kinematics import Kinematics
+    from conjugate.backlash.cycle import fs_tooth_pieces
+    from conjugate.backlash.sector import SectorGap, two_space_pieces
+    from conjugate.geometry.dca import DCAFlank
+    from conjugate.geometry.distance import Chain
+    from conjugate.motion.kinematics import Kinematics
 
     sg = SectorGap(Chain.from_pieces(fs_tooth_pieces(DCAFlank.from_case(case)), "left"),
                    Chain.from_pieces(two_space_pieces(d.ts.pieces, case.gear.zc), "right"),

@@ -1,12 +1,11 @@
-"""The stage graph (pipeline/stages.py) and the Makefile rules generated from it."""
+"""The stage graph (pipeline/run/stages.py) and the Makefile rules generated from it."""
 import shutil
 import subprocess
 from pathlib import Path
 
 import pytest
 
-from pipeline import stages
-
+from pipeline.run import stages
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -19,7 +18,7 @@ def test_each_stage_depends_on_what_its_command_imports():
     assert not any(f.startswith("meshing/") for f in fea)
     assert any(f.startswith("meshing/") for f in stages.sources("meshing"))
     conj = stages.sources("conjugate")
-    assert "conjugate/solver.py" in conj and "casefile/load.py" in conj
+    assert "conjugate/envelope/solver.py" in conj and "casefile/load.py" in conj
     assert not any(f.startswith(("meshing/", "fem/")) for f in conj)
     for st in stages.STAGES:
         entry = st.module.replace(".", "/")
@@ -43,14 +42,14 @@ def test_make_dry_run_runs_the_stages_in_order(tmp_path):
     assert p.returncode == 0, p.stderr
     order = [line.split(" -m ")[1].split()[0] for line in p.stdout.splitlines()
              if " -m " in line and "--out results" in line]
-    assert order == ["conjugate", "conjugate.cs_profile", "conjugate.backlash_stage", "meshing", "fem",
-                     "pipeline.compare", "pipeline.summary"], p.stdout
+    assert order == ["conjugate", "conjugate.stages.profile", "conjugate.stages.backlash", "meshing", "fem",
+                     "pipeline.report.compare", "pipeline.report.summary"], p.stdout
 
 
 def test_case_geometry_does_not_import_the_case_loader():
-    """The loader checks a case with the tooth and cam geometry (conjugate.dca, .manufacture,
+    """The loader checks a case with the tooth and cam geometry (conjugate.geometry.dca, .manufacture,
     .neutral); those modules import nothing of casefile, so the dependency runs one way."""
-    for m in ("conjugate.dca", "conjugate.manufacture", "conjugate.neutral", "conjugate.plane"):
+    for m in ("conjugate.geometry.dca", "conjugate.geometry.manufacture", "conjugate.geometry.neutral", "conjugate.geometry.plane"):
         assert not any(f.startswith("casefile/") for f in stages.sources(m)), m
 
 
@@ -58,8 +57,8 @@ def test_imports_flow_one_way():
     """Data flow case → conjugate → meshing → fem → pipeline: no module imports a later package,
     except the case checks, which use the tooth and cam geometry (imports no casefile module, above)."""
     order = {p: i for i, p in enumerate(stages.PACKAGES)}
-    allowed = {("casefile", "conjugate.dca"), ("casefile", "conjugate.manufacture"),
-               ("casefile", "conjugate.neutral")}
+    allowed = {("casefile", "conjugate.geometry.dca"), ("casefile", "conjugate.geometry.manufacture"),
+               ("casefile", "conjugate.geometry.neutral")}
     upward = []
     for f in sorted(ROOT.glob("*/*.py")):
         pkg = f.parts[-2]
@@ -163,7 +162,7 @@ def test_make_runs_a_case_file_kept_anywhere(tmp_path):
     assert p.returncode == 0, p.stderr
     assert f"-m conjugate {gear} --out results" in p.stdout
     assert "touch results/elsewhere_gear/conjugate.stamp" in p.stdout
-    assert f"-m pipeline.summary {gear} --out results" in p.stdout
+    assert f"-m pipeline.report.summary {gear} --out results" in p.stdout
     p = subprocess.run(["make", "-n", "-C", str(ROOT), f"case={tmp_path}/none.toml"], capture_output=True,
                        text=True, timeout=120)
     assert p.returncode != 0 and f"case file '{tmp_path}/none.toml': does not exist" in p.stderr, p.stderr

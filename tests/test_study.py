@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from pipeline.study import StudyError, load_study, run_study
+from pipeline.studies.study import StudyError, load_study, run_study
 
 STAGES = ["conjugate", "profile", "backlash"]   # the Dask, worker-loss and cache logic; no mesh (cost)
 
@@ -113,7 +113,7 @@ def test_shipped_studies_are_valid():
 
 def _hold(lock_dir, out, nbytes, ram):
     """Enter the large-FEA slot, record (start, end, held) and sleep inside it."""
-    from pipeline.study import large_fea_slot
+    from pipeline.studies.study import large_fea_slot
 
     with large_fea_slot(nbytes, ram=ram, lock_dir=lock_dir) as held:
         t0 = time.time()
@@ -126,7 +126,7 @@ def test_large_fea_slot_serialises_only_large_variants(tmp_path):
     (their intervals inside the slot do not overlap); two small ones run at once."""
     import multiprocessing as mp
 
-    from pipeline.study import LARGE_SHARE
+    from pipeline.studies.study import LARGE_SHARE
 
     ram = 1e10
     for nbytes, large in ((0.6 * ram, True), (0.9 * LARGE_SHARE * ram, False)):
@@ -147,7 +147,7 @@ def test_fea_memory_estimate_counts_p2_dofs(tmp_path):
     """The DOF count behind the memory estimate, 2·(2V + T) per body, against the real P2 basis of
     a gmsh annulus (V − E + T = 0 for a ring: exact) and of a rectangle (= 1: two DOFs over)."""
     from fem import meshes
-    from pipeline.study import BYTES_PER_DOF, BYTES_PER_DOF_HALF, fea_memory_bytes
+    from pipeline.studies.study import BYTES_PER_DOF, BYTES_PER_DOF_HALF, fea_memory_bytes
 
     for m, extra in ((meshes.ring(10.0, 12.0, 0.5), 0), (meshes.rectangle(2.0, 1.0, 0.3), 2)):
         V, T = m.mesh.nvertices, m.mesh.nelements

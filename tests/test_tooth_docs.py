@@ -1,4 +1,4 @@
-"""docs/tooth.md: dca160's tooth both ways, and the figure of the DCA parameters (pipeline/tooth_figure.py)."""
+"""docs/tooth.md: dca160's tooth both ways, and the figure of the DCA parameters (pipeline/report/tooth_figure.py)."""
 import math
 import tomllib
 from pathlib import Path
@@ -39,7 +39,7 @@ def test_the_tooth_figure_draws_what_it_labels(tmp_path, case160):
     written."""
     import numpy as np
 
-    from pipeline.tooth_figure import draw_tooth, tooth_geometry
+    from pipeline.report.tooth_figure import draw_tooth, tooth_geometry
 
     g = tooth_geometry(case160)
     d = case160.dca

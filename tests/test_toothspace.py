@@ -1,14 +1,14 @@
-"""CS tooth space (conjugate/toothspace.py): exact G1 chain, clearances, JSON round trip."""
+"""CS tooth space (conjugate/profile/toothspace.py): exact G1 chain, clearances, JSON round trip."""
 import math
 
 import numpy as np
 import pytest
 
 from casefile import load_case
-from conjugate.arcfit import FlankFit
-from conjugate.curves import Arc
-from conjugate.dca import DCAFlank
-from conjugate.toothspace import CSToothSpace, _tip_end_margin, _tip_end_margins
+from conjugate.profile.arcfit import FlankFit
+from conjugate.geometry.curves import Arc
+from conjugate.geometry.dca import DCAFlank
+from conjugate.profile.toothspace import CSToothSpace, _tip_end_margin, _tip_end_margins
 
 CASE = load_case("cases/dca160.toml")
 # a flank like the fitted ones (results of the precise design, rounded)
@@ -97,8 +97,8 @@ def test_dxf_round_trip(tmp_path):
     """The DXF holds every piece as a true ARC / LINE whose end points are the pieces' (1e-9 mm)."""
     import ezdxf
 
-    from conjugate.backlash import fs_tooth_pieces
-    from conjugate.dxf import write_dxf
+    from conjugate.backlash.cycle import fs_tooth_pieces
+    from conjugate.stages.dxf import write_dxf
 
     ts = CSToothSpace.from_case(CASE, FIT_REACH, "precise")
     path = write_dxf(CASE, ts, tmp_path / "p.dxf")
@@ -120,7 +120,7 @@ def test_dxf_round_trip(tmp_path):
 @pytest.mark.parametrize("fit", [FIT, FIT_REACH])
 def test_vectorised_tip_margins_equal_the_scalar_construction(fit):
     """The tip-circle scan's vectorised margins (two-circle intersection) against the scalar one
-    (conjugate.plane.fillet_between, a different construction) on the scan's own 4000 radii: the
+    (conjugate.geometry.plane.fillet_between, a different construction) on the scan's own 4000 radii: the
     same existence (−inf where no fillet fits), the same sign, values to 1e-12 rad."""
     f = CASE.cs_profile.fillet
     R = float(np.linalg.norm(fit.Cv)) - fit.rho_v + np.linspace(0.0, 2 * fit.rho_v, 4001)[1:]
@@ -135,7 +135,7 @@ def test_vectorised_tip_margins_equal_the_scalar_construction(fit):
 # ---------------------------------------------------------------- tip rules, shortest piece, refusals
 def _check_chain(ts, case=CASE):
     """G1, one pitch, every piece at least MIN_PIECE_M·m, tip clearance at least c_tip."""
-    from conjugate.toothspace import MIN_PIECE_M
+    from conjugate.profile.toothspace import MIN_PIECE_M
 
     gap, kink = ts.g1_defect()
     assert gap < 1e-12 and kink < 1e-9, (ts.tip_rule, gap, kink)
@@ -168,7 +168,7 @@ def test_tip_rules_and_their_transitions_leave_no_short_piece():
     chain G1, one pitch, no piece below the limit."""
     import dataclasses
 
-    from conjugate.toothspace import MIN_PIECE_M, innermost_point
+    from conjugate.profile.toothspace import MIN_PIECE_M, innermost_point
 
     fl = DCAFlank.from_case(CASE)
     zc, f, mp = CASE.gear.zc, CASE.cs_profile.fillet, MIN_PIECE_M * CASE.gear.m

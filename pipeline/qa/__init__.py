@@ -1,0 +1,2 @@
+"""Quality checks of the code: the regression against golden metrics, the stage benchmarks and the
+stage memory measurements."""
