@@ -35,7 +35,7 @@ import numpy as np
 from casefile import Case, CaseError
 from conjugate.geometry.curves import Arc, Line
 from conjugate.geometry.dca import DCAFlank
-from conjugate.geometry.plane import circle_intersections, fillet_between, reversed_piece
+from conjugate.geometry.plane import circle_intersections, fillet_between, nearest_by_angle, reversed_piece
 
 from .chain import Labelled, arc_between, mirror_piece, polar_angle, rotate_piece, signed_area
 
@@ -119,13 +119,6 @@ class FSTooth:
         return outer - math.pi * self.r_bore**2
 
 
-def _pick(points: np.ndarray, center, target_angle: float) -> np.ndarray:
-    """The intersection point whose angle on the circle about ``center`` is nearest ``target_angle``."""
-    ang = np.arctan2(points[:, 1] - center[1], points[:, 0] - center[0])
-    d = np.abs((ang - target_angle + np.pi) % (2 * np.pi) - np.pi)
-    return points[int(np.argmin(d))]
-
-
 def _angle_on(center, p) -> float:
     return math.atan2(p[1] - center[1], p[0] - center[0])
 
@@ -145,7 +138,7 @@ def fs_tooth(case: Case, source: str = "") -> FSTooth:
     pts = circle_intersections((0.0, 0.0), r_tip, ca, fl.rho_a)
     if len(pts) == 0:
         raise CaseError("dca.rho_a", fl.rho_a, "the convex arc does not reach the tip circle", source)
-    T = _pick(pts, ca, fl.theta_tip)
+    T = nearest_by_angle(pts, ca, fl.theta_tip)
     th_T = _angle_on(ca, T)
     if not (fl.delta < th_T <= fl.theta_tip + 1e-12):
         raise CaseError("dca.ha", case.dca.ha, "the tip circle must meet the convex arc above its "
@@ -169,13 +162,13 @@ def fs_tooth(case: Case, source: str = "") -> FSTooth:
     corner = circle_intersections((0.0, 0.0), r_root, cf, fl.rho_f)
     if len(corner) == 0:
         raise CaseError("dca.rho_f", fl.rho_f, "the concave arc does not reach the root circle", source)
-    C0 = _pick(corner, cf, math.pi + fl.theta_root)
+    C0 = nearest_by_angle(corner, cf, math.pi + fl.theta_root)
     psi_root = _angle_on(cf, C0) % (2 * math.pi)
     cands = circle_intersections((0.0, 0.0), r_root + rf, cf, fl.rho_f - rf)
     if len(cands) == 0:
         raise CaseError("dca.root_fillet", rf, "the root fillet does not fit between the concave arc "
                         "and the root circle (no tangent circle of that radius)", source)
-    c = _pick(cands, cf, psi_root)
+    c = nearest_by_angle(cands, cf, psi_root)
     psi_t = _angle_on(cf, c) % (2 * math.pi)
     if not (psi_F < psi_t < psi_root):
         raise CaseError("dca.root_fillet", rf, "the root fillet does not fit: its tangent point on the "

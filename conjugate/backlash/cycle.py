@@ -26,6 +26,7 @@ from conjugate.geometry.dca import DCAFlank
 from conjugate.geometry.distance import Chain, chain_gap
 from conjugate.geometry.neutral import NeutralCurve as Ellipse  # any neutral curve (the name is historical)
 from conjugate.geometry.plane import reversed_piece
+from conjugate.motion.kinematics import polar_pose
 
 
 # ---------------------------------------------------------------------------- FS tooth chain
@@ -92,8 +93,7 @@ def tooth_poses(ell: Ellipse, zf: int, zc: int, k: np.ndarray, phi2: np.ndarray)
     gamma0 = phi1 - phi2                               # polar angle of O1 in S2
     space = np.round(gamma0 * zc / (2 * np.pi)).astype(int)
     gamma = gamma0 - 2 * np.pi * space / zc            # polar angle in the frame of that space
-    beta = gamma - np.arctan(rd / r)
-    p = r[..., None] * np.stack([np.sin(gamma), np.cos(gamma)], -1)
+    beta, p = polar_pose(gamma, -np.arctan(rd / r), r)
     return Poses(k, phi2, phi1, beta, p, space % zc)
 
 

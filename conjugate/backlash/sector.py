@@ -34,8 +34,8 @@ import numpy as np
 from conjugate.backlash.cycle import phi1_of_undeformed
 from conjugate.geometry.curves import Arc, Line
 from conjugate.geometry.distance import Chain, chain_gap
-from conjugate.motion.tabulated import precise_pose
 from conjugate.motion.kinematics import Kinematics
+from conjugate.zoom import zoom
 
 
 @dataclass(frozen=True)
@@ -46,10 +46,13 @@ class SectorGap:
     cs: Chain
     kin: Kinematics
 
+    def __post_init__(self):
+        if self.kin.method != "precise":
+            raise ValueError("the sector gap is a function of φ1 under the precise kinematics only")
+
     def pose(self, phi1: np.ndarray):
         """(β, p) of the tooth at φ1 (rad) relative to CS tooth space 0."""
-        mo = precise_pose(self.kin, np.asarray(phi1, dtype=float))
-        return mo.beta, mo.p
+        return self.kin.pose(np.asarray(phi1, dtype=float))
 
     def gap(self, phi1: np.ndarray) -> np.ndarray:
         """g(φ1) (mm) for an array of φ1 (rad), the CS chain in the frame of space 0."""
@@ -104,22 +107,9 @@ def engaged_backlash(sg: SectorGap, zones_phi1_deg, spacing_deg: float) -> np.nd
 
 
 def _zoom_min(fun, lo: np.ndarray, hi: np.ndarray, tol: float, n: int = 33, maxlev: int = 60):
-    """Vectorised minimisation on brackets [lo, hi] by grid zooming (two cells kept per level)."""
-    a, b = lo.astype(float).copy(), hi.astype(float).copy()
-    t = np.linspace(0.0, 1.0, n)
-    rows = np.arange(len(a))
-    xb = 0.5 * (a + b)
-    fb = fun(xb)
-    for _ in range(maxlev):
-        xs = a[:, None] + (b - a)[:, None] * t[None, :]
-        fs = fun(xs.ravel()).reshape(xs.shape)
-        j = np.argmin(fs, axis=1)
-        xb, fb = xs[rows, j], fs[rows, j]
-        h = (b - a) / (n - 1)
-        a, b = np.maximum(lo, xb - h), np.minimum(hi, xb + h)
-        if np.all(b - a < tol):
-            break
-    return xb, fb
+    """Vectorised minimisation on brackets [lo, hi] by grid zooming (:func:`conjugate.zoom.zoom`);
+    ``fun`` takes a flat array of x."""
+    return zoom(lambda xs: fun(xs.ravel()).reshape(xs.shape), lo, hi, tol, n, maxlev, "min")
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,7 @@ import numpy as np
 
 from conjugate.geometry.dca import DCAFlank
 from conjugate.motion.kinematics import Kinematics, Motion, rotate, rotate_t
+from conjugate.zoom import zoom
 
 
 def _kr(v: np.ndarray) -> np.ndarray:
@@ -199,28 +200,14 @@ FEW_LANES = 4   # lanes up to which a call's cost is its fixed overhead, not its
 
 def _zoom_max(fun, lo: np.ndarray, hi: np.ndarray, tol: float = 1e-12, n: int | None = None,
               maxlev: int = 40):
-    """Vectorised maximisation of fun(x) on [lo, hi] by successive grid zooming.
+    """Vectorised maximisation of fun(x) on [lo, hi] by grid zooming (:func:`conjugate.zoom.zoom`);
+    ``fun`` takes x of shape (n, N), one row per trial, one column per lane.
 
-    Each level evaluates n points per lane in one call and keeps the two cells around the
-    best one (interval ÷ (n − 1)/2 per level); robust for the piecewise-smooth, locally
-    unimodal depth function and far cheaper in calls than golden section. ``n`` None: 17 points
-    per level (÷ 8) for many lanes, where the points cost; 65 (÷ 32, 5–6 levels instead of 8–10)
-    for up to FEW_LANES lanes (the root-locating calls), where the per-call overhead does.
-    Returns (x, f).
+    ``n`` None: 17 points per level (÷ 8) for many lanes, where the points cost; 65 (÷ 32, 5–6
+    levels instead of 8–10) for up to FEW_LANES lanes (the root-locating calls), where the per-call
+    overhead does. Returns (x, f).
     """
     if n is None:
         n = 65 if len(lo) <= FEW_LANES else 17
-    a, b = lo.astype(float).copy(), hi.astype(float).copy()
-    t = np.linspace(0.0, 1.0, n)
-    rows = np.arange(len(a))
-    for _ in range(maxlev):
-        xs = a[:, None] + (b - a)[:, None] * t[None, :]
-        fs = fun(xs.T).T          # fun takes x of shape (n, N): one row per trial, one column per lane
-        j = np.argmax(fs, axis=1)
-        xb, fb = xs[rows, j], fs[rows, j]
-        h = (b - a) / (n - 1)
-        a, b = np.maximum(lo, xb - h), np.minimum(hi, xb + h)
-        if np.all(b - a < tol):
-            break
-    return xb, fb
+    return zoom(lambda xs: fun(xs.T).T, lo, hi, tol, n, maxlev, "max")
 

@@ -26,6 +26,7 @@ from functools import cached_property
 import numpy as np
 
 from conjugate.geometry.curves import Arc, Line
+from conjugate.geometry.plane import circle_intersections, nearest_by_angle
 
 SEGMENT_NAMES = ("convex", "line", "concave")
 #: every segment name in flank order (tip → root), for sorting names of either flank kind
@@ -262,24 +263,13 @@ class DCAFlank:
 
 
 # ---------------------------------------------------------------------------- the manufactured flank
-def _circle_intersections(c1, r1, c2, r2) -> np.ndarray:
-    """The two intersection points (2, 2) of circles (c1, r1) and (c2, r2); ValueError if none."""
-    c1, c2 = np.asarray(c1, float), np.asarray(c2, float)
-    d = float(np.linalg.norm(c2 - c1))
-    if d == 0 or d > r1 + r2 or d < abs(r1 - r2):
+def _meet(c1, r1: float, c2, r2: float, center, angle: float) -> np.ndarray:
+    """The intersection of circles (c1, r1) and (c2, r2) whose angle about ``center`` is nearest
+    ``angle`` (rad); ValueError if they do not intersect."""
+    pts = circle_intersections(c1, r1, c2, r2)
+    if len(pts) == 0:
         raise ValueError("circles do not intersect")
-    a = (r1**2 - r2**2 + d**2) / (2 * d)
-    h = math.sqrt(max(r1**2 - a**2, 0.0))
-    e = (c2 - c1) / d
-    m = c1 + a * e
-    perp = np.array([-e[1], e[0]])
-    return np.stack([m + h * perp, m - h * perp])
-
-
-def _nearest_on(points: np.ndarray, center, angle: float) -> np.ndarray:
-    """The point whose angle about ``center`` is nearest ``angle`` (rad)."""
-    ang = np.arctan2(points[:, 1] - center[1], points[:, 0] - center[0])
-    return points[int(np.argmin(np.abs((ang - angle + np.pi) % (2 * np.pi) - np.pi)))]
+    return nearest_by_angle(pts, center, angle)
 
 
 @dataclass(frozen=True)
@@ -325,9 +315,9 @@ class RoundedDCAFlank(DCAFlank):
     def _round(self):
         """(centre, T_a normal angle on the convex arc, T_t normal angle) of the tip round."""
         rt, ca = self.tip_round, self.Ca
-        corner = _nearest_on(_circle_intersections(self.O, self.R_tip, ca, self.rho_a), ca, self.theta_tip)
+        corner = _meet(self.O, self.R_tip, ca, self.rho_a, ca, self.theta_tip)
         a_corner = math.atan2(corner[1] - ca[1], corner[0] - ca[0])
-        c = _nearest_on(_circle_intersections(self.O, self.R_tip - rt, ca, self.rho_a - rt), ca, a_corner)
+        c = _meet(self.O, self.R_tip - rt, ca, self.rho_a - rt, ca, a_corner)
         th_a = math.atan2(c[1] - ca[1], c[0] - ca[0])
         th_t = math.atan2(c[1] - self.O[1], c[0] - self.O[0])
         return c, th_a, th_t, a_corner
@@ -336,10 +326,9 @@ class RoundedDCAFlank(DCAFlank):
     def _fillet(self):
         """(centre, T_f normal angle on the concave arc, T_r normal angle) of the root fillet."""
         rf, cf = self.root_fillet, self.Cf
-        corner = _nearest_on(_circle_intersections(self.O, self.R_root, cf, self.rho_f), cf,
-                             math.pi + self.theta_root)
+        corner = _meet(self.O, self.R_root, cf, self.rho_f, cf, math.pi + self.theta_root)
         psi_root = math.atan2(corner[1] - cf[1], corner[0] - cf[0]) % (2 * math.pi)
-        c = _nearest_on(_circle_intersections(self.O, self.R_root + rf, cf, self.rho_f - rf), cf, psi_root)
+        c = _meet(self.O, self.R_root + rf, cf, self.rho_f - rf, cf, psi_root)
         psi_t = math.atan2(c[1] - cf[1], c[0] - cf[0]) % (2 * math.pi)
         th_f = psi_t - math.pi                       # the concave arc's outward normal at T_f
         th_r = math.atan2(c[1] - self.O[1], c[0] - self.O[0])

@@ -31,7 +31,7 @@ from scipy import optimize
 
 from conjugate.geometry.curves import Arc, Line
 from conjugate.geometry.dca import DCAFlank
-from conjugate.geometry.plane import circle_intersections, reversed_piece, short_arc
+from conjugate.geometry.plane import circle_intersections, nearest_by_angle, reversed_piece, short_arc
 
 
 def _polar(p, O) -> float:
@@ -41,12 +41,6 @@ def _polar(p, O) -> float:
 
 def _ang(v) -> float:
     return math.atan2(v[1], v[0])
-
-
-def _nearest(points: np.ndarray, center, target: float) -> np.ndarray:
-    ang = np.arctan2(points[:, 1] - center[1], points[:, 0] - center[0])
-    d = np.abs((ang - target + np.pi) % (2 * np.pi) - np.pi)
-    return points[int(np.argmin(d))]
 
 
 @dataclass(frozen=True)
@@ -82,7 +76,7 @@ class ToothBlank:
         """Angle about Cf of the concave arc's intersection with the root circle (rad)."""
         fl = self.flank
         pts = circle_intersections(self.O, self.R_root, fl.Cf, fl.rho_f)
-        c0 = _nearest(pts, fl.Cf, math.pi + fl.theta_root)
+        c0 = nearest_by_angle(pts, fl.Cf, math.pi + fl.theta_root)
         return _ang(c0 - fl.Cf) % (2 * math.pi)
 
     def fillet(self, rf: float):
@@ -96,7 +90,7 @@ class ToothBlank:
             raise ValueError(f"root fillet {rf} must lie in (0, rho_f = {fl.rho_f})")
         psi_root = self._root_corner_angle()
         cands = circle_intersections(self.O, self.R_root + rf, fl.Cf, fl.rho_f - rf)
-        c = _nearest(cands, fl.Cf, psi_root)
+        c = nearest_by_angle(cands, fl.Cf, psi_root)
         psi_t = _ang(c - fl.Cf) % (2 * math.pi)
         if not (math.pi + fl.delta < psi_t < psi_root):
             raise ValueError("root fillet tangent point not on the concave arc")
@@ -108,7 +102,7 @@ class ToothBlank:
         """Root-circle arc between the fillets of adjacent teeth (mm); < 0 if they overlap."""
         if rf <= 0:
             pts = circle_intersections(self.O, self.R_root, self.flank.Cf, self.flank.rho_f)
-            c0 = _nearest(pts, self.flank.Cf, math.pi + self.flank.theta_root)
+            c0 = nearest_by_angle(pts, self.flank.Cf, math.pi + self.flank.theta_root)
             return 2 * self.R_root * (self.half_pitch - _polar(c0, self.O))
         _, _, Tr = self.fillet(rf)
         return 2 * self.R_root * (self.half_pitch - _polar(Tr, self.O))
@@ -144,7 +138,7 @@ class ToothBlank:
         """Right tip corner T: the convex arc meets the tip circle (S1, mm)."""
         fl = self.flank
         pts = circle_intersections(self.O, self.R_tip, fl.Ca, fl.rho_a)
-        return _nearest(pts, fl.Ca, fl.theta_tip)
+        return nearest_by_angle(pts, fl.Ca, fl.theta_tip)
 
     def tip_thickness(self) -> float:
         """Tip-circle arc between the tip corners of the sharp profile (mm)."""
@@ -157,7 +151,7 @@ class ToothBlank:
         fl = self.flank
         T = self.tip_corner()
         cands = circle_intersections(self.O, self.R_tip - rt, fl.Ca, fl.rho_a - rt)
-        c = _nearest(cands, fl.Ca, _ang(T - fl.Ca))
+        c = nearest_by_angle(cands, fl.Ca, _ang(T - fl.Ca))
         Ta = fl.Ca + fl.rho_a * (c - fl.Ca) / np.linalg.norm(c - fl.Ca)
         Tt = self.O + self.R_tip * (c - self.O) / np.linalg.norm(c - self.O)
         flat = 2 * self.R_tip * _polar(Tt, self.O)

@@ -70,6 +70,14 @@ def circle_intersections(c0, r0: float, c1, r1: float) -> np.ndarray:
     return np.array([m + h * n, m - h * n])
 
 
+def nearest_by_angle(points: np.ndarray, center, angle: float) -> np.ndarray:
+    """Of ``points`` (k, 2), the one whose polar angle about ``center`` (from +X towards +Y, rad) is
+    nearest ``angle`` (rad, modulo 2π): which of two circle intersections a construction means.
+    ValueError if there are no points."""
+    ang = np.arctan2(points[:, 1] - center[1], points[:, 0] - center[0])
+    return points[int(np.argmin(np.abs((ang - angle + np.pi) % (2 * np.pi) - np.pi)))]
+
+
 def fillet_between(c1, r1: float, s1: int, c2, r2: float, s2: int, rf: float, near) -> tuple | None:
     """A fillet circle of radius ``rf`` tangent to two circles.
 

@@ -28,7 +28,7 @@ from conjugate.geometry.neutral import Ellipse, NeutralCurve
 from conjugate.geometry.neutral import from_case as curve_from_case
 from conjugate.geometry.plane import vec2, rotate, rotate_t  # noqa: F401 (rotate, rotate_t: re-exported for the callers)
 
-__all__ = ["Ellipse", "Kinematics", "Motion", "rotate", "rotate_t"]
+__all__ = ["Ellipse", "Kinematics", "Motion", "polar_pose", "rotate", "rotate_t"]
 
 
 # ---------------------------------------------------------------------------- motion
@@ -54,15 +54,22 @@ class Motion:
     p2: np.ndarray
     r: np.ndarray
 
+def polar_pose(gamma: np.ndarray, mu: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The pose kernel: (β, p) of a tooth whose origin O1 lies at distance ``r`` (mm) from the WG axis at
+    polar angle ``gamma`` in S2 (rad, from +Y2 towards +X2) and whose axis is tilted by ``mu`` from the
+    radius (rad): β = γ + μ, p = r·(sin γ, cos γ). Every pose of the package is built by it."""
+    return gamma + mu, vec2(r * np.sin(gamma), r * np.cos(gamma))
+
+
 def _pose(x, phi1, phi2, gamma, g1, g2, mu, m1, m2, r, r1, r2) -> Motion:
     """Assemble β, p and their derivatives from γ, μ, r and theirs."""
     sn, cs = np.sin(gamma), np.cos(gamma)          # e_r = (sin γ, cos γ), e_t = (cos γ, −sin γ)
     a1, b1 = r * g1, r2 - r * g1**2
     b2 = 2 * r1 * g1 + r * g2
-    p = vec2(r * sn, r * cs)
+    beta, p = polar_pose(gamma, mu, r)
     p1 = vec2(r1 * sn + a1 * cs, r1 * cs + a1 * -sn)
     p2 = vec2(b1 * sn + b2 * cs, b1 * cs + b2 * -sn)
-    return Motion(x=x, phi1=phi1, phi2=phi2, gamma=gamma, mu=mu, beta=gamma + mu, beta1=g1 + m1,
+    return Motion(x=x, phi1=phi1, phi2=phi2, gamma=gamma, mu=mu, beta=beta, beta1=g1 + m1,
                   beta2=g2 + m2, p=p, p1=p1, p2=p2, r=r)
 
 
@@ -149,7 +156,7 @@ class Kinematics:
             gamma = (x + v / rm) - self.ratio * x
             mu = -w1 / rm
             r = rm + w
-        return gamma + mu, vec2(r * np.sin(gamma), r * np.cos(gamma))
+        return polar_pose(gamma, mu, r)
 
     # ------------------------------------------------------------ precise
     def _precise(self, phi1: np.ndarray) -> Motion:

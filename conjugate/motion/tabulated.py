@@ -1,5 +1,6 @@
 """Exact kinematics made cheap to evaluate many times: the backlash over the engagement sector
-(:mod:`conjugate.backlash.sector`, the design evaluation's backlash step) and the search report.
+(:mod:`conjugate.backlash.sector`, the design evaluation's backlash step) and the search report;
+the pose itself is :meth:`conjugate.motion.kinematics.Kinematics.pose` on that curve.
 
 - :class:`TabulatedEllipse`: the neutral ellipse whose arc length s(φ1) on |φ1| ≤ 90° is a
   cubic Hermite interpolant of the closed form b·E(τ, −ε²) with the exact derivative
@@ -7,8 +8,6 @@
   pose; the interpolant costs a few array operations. Interpolation error ≤ h⁴/384·max|s⁗|
   (h = 0.01°), measured ≤ 1e-11 mm against the closed form (``tests/test_design_eval.py``). Outside
   |φ1| ≤ 90° the closed form is used.
-- :func:`precise_pose`: the tooth pose (β, p) alone, by the formulas of
-  :meth:`conjugate.motion.kinematics.Kinematics._precise`.
 
 Frames and units as in ``conjugate.motion.kinematics`` (mm, rad).
 """
@@ -16,7 +15,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from types import SimpleNamespace
 
 import numpy as np
 
@@ -69,14 +67,3 @@ def precise_kinematics(case) -> Kinematics:
         kin = Kinematics(TabulatedEllipse.inextensible(case.r_m, case.a), kin.ratio, "precise",
                          kin.deformation)
     return kin
-
-
-def precise_pose(kin: Kinematics, x: np.ndarray) -> SimpleNamespace:
-    """β and p of the precise kinematics at φ1 = x (the formulas of ``Kinematics._precise``)."""
-    cv = kin.curve
-    r, r1 = cv.radius(x, 1, kin.piece)[:2]
-    phi2 = kin.ratio * cv.arc_length(x, kin.piece) / cv.r_m
-    gamma = x - phi2
-    beta = gamma - np.arctan(r1 / r)
-    p = r[..., None] * np.stack([np.sin(gamma), np.cos(gamma)], -1)
-    return SimpleNamespace(beta=beta, p=p)
