@@ -95,7 +95,7 @@ def _teeth_json(case, fs_ring, fs_tags, cs_ring, cs_tags, engaged, built) -> dic
         "convention": ("global frame: gear centre at the origin, mm; WG angle φ2 = 0: cam major axis, FS "
                        "tooth 0 axis and CS tooth-space 0 axis on +Y. Tooth k axis at polar angle "
                        "angle_deg = 360·k/z measured from +Y towards +X (clockwise seen with X right, Y up; "
-                       "the sense of conjugate.motion.kinematics.rotate). FS roles: left_*/right_* with x < 0 / "
+                       "the sense of conjugate.geometry.plane.rotate). FS roles: left_*/right_* with x < 0 / "
                        "x > 0 in the tooth frame; 'root' is the root-circle arc after tooth k (towards "
                        "tooth k+1). CS roles: piece names of the tooth-space chain (left tip middle → "
                        "right tip middle)."),

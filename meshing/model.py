@@ -233,32 +233,13 @@ def build_and_mesh(path: str, fs_ring: list[Labelled], r_bore: float, cs_ring: l
         g = _Geo(gmsh)
         geo = gmsh.model.geo
         b = Built()
-        cuts = []
-        if half is None:
-            fs_m, cs_m = fs_ring, cs_ring
-            b.fs_curves = g.closed_chain([lp.piece for lp in fs_m])
-            bore = g.circle(r_bore)
-            b.cs_curves = g.closed_chain([lp.piece for lp in cs_m])
-            outer = g.circle(r_outer)
-        else:
-            zf, zc = half
-            a_fs, a_cs = ht.fs_cut_angle(zf), ht.cs_cut_angle(zc)
-            fs_m, cs_m = ht.half_chain(fs_ring, a_fs, zf), ht.half_chain(cs_ring, a_cs, zc)
-            b.fs_curves, bore, c1, c2, fs_loop = g.half_ring([lp.piece for lp in fs_m], r_bore, a_fs)
-            cuts.append((c1, c2))
-            b.cs_curves, outer, c1, c2, cs_loop = g.half_ring([lp.piece for lp in cs_m], r_outer, a_cs)
-            cuts.append((c1, c2))
-        # cam: CAM_SPLINES interpolating splines through the exact contour points (viewing / rigid
-        # option only); one gmsh line per point would cost ~8 ms each in the 1D meshing
-        cam_v = [g.point(q) for q in cam_points]
-        n_v = len(cam_v)
-        cut = [k * n_v // CAM_SPLINES for k in range(CAM_SPLINES)] + [n_v]
-        cam = [geo.addSpline([cam_v[i % n_v] for i in range(cut[k], cut[k + 1] + 1)]) for k in range(CAM_SPLINES)]
+        fs_m, cs_m, bore, outer, cuts, loops = _ring_curves(g, b, fs_ring, r_bore, cs_ring, r_outer, half)
+        cam, cut = _cam_curves(g, geo, cam_points)
         if half is None:
             s_fs = geo.addPlaneSurface([geo.addCurveLoop(b.fs_curves), geo.addCurveLoop(bore)])
             s_cs = geo.addPlaneSurface([geo.addCurveLoop(outer), geo.addCurveLoop(b.cs_curves)])
         else:
-            s_fs, s_cs = geo.addPlaneSurface([fs_loop]), geo.addPlaneSurface([cs_loop])
+            s_fs, s_cs = geo.addPlaneSurface([loops[0]]), geo.addPlaneSurface([loops[1]])
         s_cam = geo.addPlaneSurface([geo.addCurveLoop(cam)])
         geo.synchronize()
         for c1, c2 in cuts:    # the second cut line's mesh: the first's turned by π
@@ -275,45 +256,12 @@ def build_and_mesh(path: str, fs_ring: list[Labelled], r_bore: float, cs_ring: l
                 raise ValueError(f"physical group {name!r} would be empty")
         b.surfaces = {"fs": s_fs, "cs": s_cs, "cam": s_cam}
         b.fs_pieces, b.cs_pieces = list(fs_m), list(cs_m)
-
-        def sized(ring, tags, cap):
-            # a curve never gets elements longer than itself (tiny root arcs between fillets)
-            return [(t, lp.piece.length, min(lp.piece.length,
-                                             curve_size(lp.group, getattr(lp.piece, "radius", None), engaged(lp),
-                                                        sizes, cap))) for lp, t in zip(ring, tags)]
-
-        def circle_sized(tags, group, radius, cap):
-            return [(t, math.pi * radius / 2, curve_size(group, radius, False, sizes, cap)) for t in tags]
-
-        f_fs = _body_field(gmsh, s_fs, sized(fs_m, b.fs_curves, sizes.h_rim)
-                           + circle_sized(bore, "fs_bore", r_bore, sizes.h_rim), sizes, sizes.h_rim,
-                           (patches or {}).get("fs", ()), (patches or {}).get("fs_surface", ()),
-                           [(t, lp.piece) for lp, t in zip(fs_m, b.fs_curves)])
-        f_cs = _body_field(gmsh, s_cs, sized(cs_m, b.cs_curves, sizes.h_cs_max)
-                           + circle_sized(outer, "cs_outer", r_outer, sizes.h_cs_max), sizes, sizes.h_cs_max,
-                           (patches or {}).get("cs", ()), (patches or {}).get("cs_surface", ()),
-                           [(t, lp.piece) for lp, t in zip(cs_m, b.cs_curves)])
-        seg = np.linalg.norm(np.roll(cam_points, -1, axis=0) - cam_points, axis=1)
-        h_c = min(float(seg.max()), sizes.h_cam)           # one element per point spacing
-        f_cam = _body_field(gmsh, s_cam, [(t, float(seg[cut[k]:cut[k + 1]].sum()), h_c) for k, t in enumerate(cam)],
-                            sizes, sizes.h_cam)
-        fld = gmsh.model.mesh.field
-        top = fld.add("Min")
-        fld.setNumbers(top, "FieldsList", [f_fs, f_cs, f_cam])
-        fld.setAsBackgroundMesh(top)
+        _size_fields(gmsh, b, fs_m, cs_m, bore, r_bore, outer, r_outer, cam, cut, cam_points, sizes, engaged,
+                     patches or {})
         gmsh.model.mesh.generate(2)
         surfaces = {k: [v] for k, v in b.surfaces.items()}
         if half is not None:
-            ring_curves = [t for name, tags in groups.items() if name != "cam_contour" for t in tags]
-            s_map, c_map = ht.turn_copy(gmsh, [s_fs, s_cs], ring_curves, cuts)
-            surfaces["fs"].append(s_map[s_fs])
-            surfaces["cs"].append(s_map[s_cs])
-            for name in groups:
-                groups[name] = groups[name] + [c_map[t] for t in groups[name] if t in c_map]
-            b.fs_curves = b.fs_curves + [c_map[t] for t in b.fs_curves]
-            b.cs_curves = b.cs_curves + [c_map[t] for t in b.cs_curves]
-            b.fs_pieces += [ht.turned(lp, zf) for lp in fs_m]
-            b.cs_pieces += [ht.turned(lp, zc) for lp in cs_m]
+            _add_turned_half(gmsh, b, groups, surfaces, cuts, fs_m, cs_m, half)
         # physical tags unique across dimensions (1-3 surfaces, 4-14 curves): loaders may key by tag alone
         for i, name in enumerate(PHYSICAL_SURFACES):
             b.group_tags[name] = gmsh.model.addPhysicalGroup(2, surfaces[name], tag=1 + i, name=name)
@@ -325,3 +273,85 @@ def build_and_mesh(path: str, fs_ring: list[Labelled], r_bore: float, cs_ring: l
         return b
     finally:
         gmsh.finalize()
+
+
+def _ring_curves(g: "_Geo", b: Built, fs_ring: list[Labelled], r_bore: float, cs_ring: list[Labelled],
+                 r_outer: float, half: tuple[int, int] | None):
+    """The FS and CS ring curves (whole rings, or one half of each cut on their cut angles), set on
+    ``b``; returns (FS pieces meshed, CS pieces meshed, bore curves, outer curves, cut line pairs,
+    the half rings' curve loops)."""
+    if half is None:
+        b.fs_curves = g.closed_chain([lp.piece for lp in fs_ring])
+        bore = g.circle(r_bore)
+        b.cs_curves = g.closed_chain([lp.piece for lp in cs_ring])
+        outer = g.circle(r_outer)
+        return fs_ring, cs_ring, bore, outer, [], ()
+    zf, zc = half
+    a_fs, a_cs = ht.fs_cut_angle(zf), ht.cs_cut_angle(zc)
+    fs_m, cs_m = ht.half_chain(fs_ring, a_fs, zf), ht.half_chain(cs_ring, a_cs, zc)
+    b.fs_curves, bore, c1, c2, fs_loop = g.half_ring([lp.piece for lp in fs_m], r_bore, a_fs)
+    cuts = [(c1, c2)]
+    b.cs_curves, outer, c1, c2, cs_loop = g.half_ring([lp.piece for lp in cs_m], r_outer, a_cs)
+    cuts.append((c1, c2))
+    return fs_m, cs_m, bore, outer, cuts, (fs_loop, cs_loop)
+
+
+def _cam_curves(g: "_Geo", geo, cam_points: np.ndarray) -> tuple[list[int], list[int]]:
+    """The cam contour: CAM_SPLINES interpolating splines through the exact contour points (viewing /
+    rigid option only; one gmsh line per point would cost ~8 ms each in the 1D meshing). Returns
+    (spline tags, index of each spline's first point, then n)."""
+    cam_v = [g.point(q) for q in cam_points]
+    n_v = len(cam_v)
+    cut = [k * n_v // CAM_SPLINES for k in range(CAM_SPLINES)] + [n_v]
+    cam = [geo.addSpline([cam_v[i % n_v] for i in range(cut[k], cut[k + 1] + 1)]) for k in range(CAM_SPLINES)]
+    return cam, cut
+
+
+def _size_fields(gmsh, b: Built, fs_m, cs_m, bore, r_bore: float, outer, r_outer: float, cam, cut,
+                 cam_points: np.ndarray, sizes: MeshSizes, engaged, patches: dict) -> None:
+    """The background size field: the minimum of the three bodies' fields (:func:`_body_field`), each
+    curve's size from its group, radius and engagement (never longer than the curve itself), the
+    cam's one element per contour-point spacing."""
+    def sized(ring, tags, cap):
+        # a curve never gets elements longer than itself (tiny root arcs between fillets)
+        return [(t, lp.piece.length, min(lp.piece.length,
+                                         curve_size(lp.group, getattr(lp.piece, "radius", None), engaged(lp),
+                                                    sizes, cap))) for lp, t in zip(ring, tags)]
+
+    def circle_sized(tags, group, radius, cap):
+        return [(t, math.pi * radius / 2, curve_size(group, radius, False, sizes, cap)) for t in tags]
+
+    s = b.surfaces
+    f_fs = _body_field(gmsh, s["fs"], sized(fs_m, b.fs_curves, sizes.h_rim)
+                       + circle_sized(bore, "fs_bore", r_bore, sizes.h_rim), sizes, sizes.h_rim,
+                       patches.get("fs", ()), patches.get("fs_surface", ()),
+                       [(t, lp.piece) for lp, t in zip(fs_m, b.fs_curves)])
+    f_cs = _body_field(gmsh, s["cs"], sized(cs_m, b.cs_curves, sizes.h_cs_max)
+                       + circle_sized(outer, "cs_outer", r_outer, sizes.h_cs_max), sizes, sizes.h_cs_max,
+                       patches.get("cs", ()), patches.get("cs_surface", ()),
+                       [(t, lp.piece) for lp, t in zip(cs_m, b.cs_curves)])
+    seg = np.linalg.norm(np.roll(cam_points, -1, axis=0) - cam_points, axis=1)
+    h_c = min(float(seg.max()), sizes.h_cam)           # one element per point spacing
+    f_cam = _body_field(gmsh, s["cam"], [(t, float(seg[cut[k]:cut[k + 1]].sum()), h_c) for k, t in enumerate(cam)],
+                        sizes, sizes.h_cam)
+    fld = gmsh.model.mesh.field
+    top = fld.add("Min")
+    fld.setNumbers(top, "FieldsList", [f_fs, f_cs, f_cam])
+    fld.setAsBackgroundMesh(top)
+
+
+def _add_turned_half(gmsh, b: Built, groups: dict, surfaces: dict, cuts, fs_m, cs_m, half: tuple[int, int]) -> None:
+    """The meshed half rings' copies turned by π (:func:`meshing.halfturn.turn_copy`), added to the
+    surfaces, the physical groups, ``b``'s curves and pieces."""
+    zf, zc = half
+    s_fs, s_cs = b.surfaces["fs"], b.surfaces["cs"]
+    ring_curves = [t for name, tags in groups.items() if name != "cam_contour" for t in tags]
+    s_map, c_map = ht.turn_copy(gmsh, [s_fs, s_cs], ring_curves, cuts)
+    surfaces["fs"].append(s_map[s_fs])
+    surfaces["cs"].append(s_map[s_cs])
+    for name in groups:
+        groups[name] = groups[name] + [c_map[t] for t in groups[name] if t in c_map]
+    b.fs_curves = b.fs_curves + [c_map[t] for t in b.fs_curves]
+    b.cs_curves = b.cs_curves + [c_map[t] for t in b.cs_curves]
+    b.fs_pieces += [ht.turned(lp, zf) for lp in fs_m]
+    b.cs_pieces += [ht.turned(lp, zc) for lp in cs_m]

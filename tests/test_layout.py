@@ -152,3 +152,33 @@ def test_the_checks_can_fail(tmp_path):
     assert circles(graph(tmp_path)) == [["pipeline.a", "pipeline.b"]]
     assert upward(tmp_path) == ["casefile.e imports conjugate.c", "conjugate.c imports meshing.d"]
     assert private_imports(tmp_path) == ["pipeline/a.py:1 imports pipeline.b._helper"]
+
+
+MAX_LINES = 80
+SIZE_PACKAGES = ("casefile", "conjugate", "meshing", "pipeline")   # fem/: its layout goes with its own issue
+REASON = "longer than 80 lines:"     # how a docstring states why its function is long
+
+
+def long_functions(root: Path, packages=SIZE_PACKAGES) -> list[str]:
+    """Functions (and methods) over MAX_LINES lines whose docstring gives no reason."""
+    out = []
+    for pkg in packages:
+        for path in sorted((root / pkg).rglob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text())):
+                if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                    n = node.end_lineno - node.lineno + 1
+                    if n > MAX_LINES and REASON not in (ast.get_docstring(node) or "").lower():
+                        out.append(f"{path.relative_to(root)}:{node.lineno} {node.name} ({n} lines)")
+    return out
+
+
+def test_no_long_functions():
+    assert long_functions(ROOT) == []
+
+
+def test_long_function_check_can_fail(tmp_path):
+    (tmp_path / "conjugate").mkdir()
+    body = "\n".join(f"    x{i} = {i}" for i in range(MAX_LINES))
+    (tmp_path / "conjugate" / "m.py").write_text(f"def f():\n{body}\n\n\ndef g():\n    '''Longer than 80 lines: "
+                                                 f"one table.'''\n{body}\n")
+    assert long_functions(tmp_path, ("conjugate",)) == [f"conjugate/m.py:1 f ({MAX_LINES + 1} lines)"]

@@ -533,10 +533,18 @@ class _End:
 
 def _assemble(mesh: Meshing, pcs: list[_Piece], xb, pieces, ugrid, report: TraceReport) -> list[Branch]:
     """Join the cells' pieces into branches (flank junctions, cam-join connectors)."""
-    fl = mesh.flank
-    L = fl.length
+    ends = _piece_ends(pcs)
     # link[(i, side)] = (j, side_j, connector points (m, 2) or None)
     link: dict[tuple[int, int], tuple] = {}
+    _link_junctions(mesh.flank, pcs, ends, link)
+    _link_cam_joins(mesh, xb, pieces, ugrid, ends, link, report)
+    branches = _walk_chains(mesh, pcs, link)
+    report.events += [e for b in branches for e in b.events]
+    return branches
+
+
+def _piece_ends(pcs: list[_Piece]) -> list[_End]:
+    """Both ends of every open piece."""
     ends: list[_End] = []
     for i, pc in enumerate(pcs):
         if pc.closed:
@@ -544,7 +552,13 @@ def _assemble(mesh: Meshing, pcs: list[_Piece], xb, pieces, ugrid, report: Trace
         for side in (0, 1):
             j = 0 if side == 0 else -1
             ends.append(_End(i, side, float(pc.u[j]), float(pc.x[j]), pc.ends[side]))
-    # flank junctions: an end on u = junction meets the neighbouring cell's end at the same x
+    return ends
+
+
+def _link_junctions(fl, pcs: list[_Piece], ends: list[_End], link: dict) -> None:
+    """Flank junctions: an end on u = junction meets the neighbouring cell's end at the same x
+    (nearest within JOIN_TOL); both ends are linked in ``link``."""
+    L = fl.length
     for ub in fl.breaks[1:-1]:
         on = [e for e in ends if e.kind in ("u0", "u1") and abs(e.u - ub) < 1e-12 * max(L, 1)]
         used = set()
@@ -564,7 +578,12 @@ def _assemble(mesh: Meshing, pcs: list[_Piece], xb, pieces, ugrid, report: Trace
                 used |= {id(a), id(best)}
                 link[(a.piece, a.side)] = (best.piece, best.side, None)
                 link[(best.piece, best.side)] = (a.piece, a.side, None)
-    # cam joins: connectors along x = xj between consecutive ends where f changes side
+
+
+def _link_cam_joins(mesh: Meshing, xb, pieces, ugrid, ends: list[_End], link: dict, report: TraceReport) -> None:
+    """Cam joins: connectors along x = xj between consecutive ends where f changes side; a flank end
+    reached along a connector is a branch end there (tip / root, linked to −1)."""
+    L = mesh.flank.length
     for k in range(1, len(xb) - 1):
         xj = xb[k]
         left, right = pieces[k - 1], pieces[k]
@@ -581,7 +600,6 @@ def _assemble(mesh: Meshing, pcs: list[_Piece], xb, pieces, ugrid, report: Trace
             inner = ugrid[(ugrid > ua) & (ugrid < ub_)]
             conn = np.column_stack([inner, np.full(len(inner), xj)])
             report.connectors += 1
-            # a flank end reached along the connector is a branch end there (tip / root)
             if ea is None or eb is None:
                 e = ea if ea is not None else eb
                 uend = 0.0 if ea is None else L
@@ -598,59 +616,64 @@ def _assemble(mesh: Meshing, pcs: list[_Piece], xb, pieces, ugrid, report: Trace
                 continue
             link[ka] = (eb.piece, eb.side, conn)
             link[kb] = (ea.piece, ea.side, conn[::-1])
-    # walk the chains
+
+
+def _chain_from(pcs: list[_Piece], link: dict, visited: set[int], i: int, side_in: int):
+    """Points of the chain entered at piece i, side side_in, following ``link`` (the pieces walked are
+    added to ``visited``); (u, x, seed flags, events, kind at its far end)."""
+    us, xs, ss, events = [], [], [], []
+    cur, entry = i, side_in
+    while True:
+        visited.add(cur)
+        pc = pcs[cur]
+        sd = pc.seed if pc.seed is not None else np.zeros(len(pc.u), bool)
+        uu, xx, s_ = (pc.u, pc.x, sd) if entry == 0 else (pc.u[::-1], pc.x[::-1], sd[::-1])
+        if us and (us[-1] == uu[0] or xs[-1] == xx[0]) and abs(us[-1] - uu[0]) + abs(xs[-1] - xx[0]) <= SAME_ROOT:
+            # the shared end of two pieces (on their common edge)
+            if s_[0] and not ss[-1]:
+                us[-1], xs[-1], ss[-1] = float(uu[0]), float(xx[0]), True
+            uu, xx, s_ = uu[1:], xx[1:], s_[1:]
+        us += list(uu)
+        xs += list(xx)
+        ss += list(s_)
+        out_side = 1 - entry
+        nxt = link.get((cur, out_side))
+        if nxt is None:
+            kind = pc.ends[out_side]
+            if kind == "stall":
+                events.append(("stall", us[-1], xs[-1]))
+            return us, xs, ss, events, kind
+        j, side_j, cpts = nxt
+        if cpts is not None:
+            us += list(cpts[:, 0])
+            xs += list(cpts[:, 1])
+            ss += [False] * len(cpts)
+        if j == -1:   # a connector that runs to a flank end
+            return us, xs, ss, events, "flank_end"
+        if j == i and side_j == side_in:
+            if abs(us[-1] - us[0]) + abs(xs[-1] - xs[0]) <= SAME_ROOT:
+                us, xs, ss = us[:-1], xs[:-1], ss[:-1]
+            return us, xs, ss, events, "closed"
+        if j in visited:
+            events.append(("chain_revisit", us[-1], xs[-1]))
+            return us, xs, ss, events, "closed"
+        cur, entry = j, side_j
+
+
+def _walk_chains(mesh: Meshing, pcs: list[_Piece], link: dict) -> list[Branch]:
+    """The branches: open chains first (from a piece end without a link), then the closed ones (a
+    closed piece, or pieces linked in a ring)."""
     visited: set[int] = set()
     branches = []
-
-    def chain_from(i: int, side_in: int):
-        """Points of the chain entered at piece i, side side_in; (u, x, events, kind at its far end)."""
-        us, xs, ss, events = [], [], [], []
-        cur, entry = i, side_in
-        while True:
-            visited.add(cur)
-            pc = pcs[cur]
-            sd = pc.seed if pc.seed is not None else np.zeros(len(pc.u), bool)
-            uu, xx, s_ = (pc.u, pc.x, sd) if entry == 0 else (pc.u[::-1], pc.x[::-1], sd[::-1])
-            if us and (us[-1] == uu[0] or xs[-1] == xx[0]) and abs(us[-1] - uu[0]) + abs(xs[-1] - xx[0]) <= SAME_ROOT:
-                # the shared end of two pieces (on their common edge)
-                if s_[0] and not ss[-1]:
-                    us[-1], xs[-1], ss[-1] = float(uu[0]), float(xx[0]), True
-                uu, xx, s_ = uu[1:], xx[1:], s_[1:]
-            us += list(uu)
-            xs += list(xx)
-            ss += list(s_)
-            out_side = 1 - entry
-            nxt = link.get((cur, out_side))
-            if nxt is None:
-                kind = pc.ends[out_side]
-                if kind == "stall":
-                    events.append(("stall", us[-1], xs[-1]))
-                return us, xs, ss, events, kind
-            j, side_j, cpts = nxt
-            if cpts is not None:
-                us += list(cpts[:, 0])
-                xs += list(cpts[:, 1])
-                ss += [False] * len(cpts)
-            if j == -1:   # a connector that runs to a flank end
-                return us, xs, ss, events, "flank_end"
-            if j == i and side_j == side_in:
-                if abs(us[-1] - us[0]) + abs(xs[-1] - xs[0]) <= SAME_ROOT:
-                    us, xs, ss = us[:-1], xs[:-1], ss[:-1]
-                return us, xs, ss, events, "closed"
-            if j in visited:
-                events.append(("chain_revisit", us[-1], xs[-1]))
-                return us, xs, ss, events, "closed"
-            cur, entry = j, side_j
-
-    for i, pc in enumerate(pcs):       # open chains start at a piece end that has no link
+    for i, pc in enumerate(pcs):
         if i in visited or pc.closed:
             continue
         for side in (0, 1):
             if (i, side) not in link:
-                us, xs, ss, ev, _ = chain_from(i, side)
+                us, xs, ss, ev, _ = _chain_from(pcs, link, visited, i, side)
                 branches.append(_branch(mesh, us, xs, ev, False, ss))
                 break
-    for i, pc in enumerate(pcs):       # closed chains: a closed piece, or pieces linked in a ring
+    for i, pc in enumerate(pcs):
         if i in visited:
             continue
         if pc.closed:
@@ -661,9 +684,8 @@ def _assemble(mesh: Meshing, pcs: list[_Piece], xb, pieces, ugrid, report: Trace
             sd = list(pc.seed[:len(uu)]) if pc.seed is not None else None
             branches.append(_branch(mesh, uu, xx, [], True, sd))
             continue
-        us, xs, ss, ev, _ = chain_from(i, 0)
+        us, xs, ss, ev, _ = _chain_from(pcs, link, visited, i, 0)
         branches.append(_branch(mesh, us, xs, ev, True, ss))
-    report.events += [e for b in branches for e in b.events]
     return branches
 
 

@@ -143,7 +143,12 @@ class Continuation:
 
     # ------------------------------------------------------------ one direction
     def _march(self, Z0: np.ndarray, T0: np.ndarray, h0: float, start: np.ndarray | None):
-        """Follow the curve from Z0 in direction T0; returns (points, tangents, end kind, stalls)."""
+        """Follow the curve from Z0 in direction T0; returns (points, tangents, end kind, stalls).
+
+        Each step predicts a batch of K points along the osculating circle (:meth:`_predict`),
+        corrects them onto the curve along their normals (:meth:`_correct`), accepts the longest
+        prefix that converged, moves forward and turns little (:meth:`_accepted`), then ends at the
+        cell's edge or back at ``start``, or adapts the step (:meth:`_next_h`)."""
         pts, tans = [Z0], [T0]
         Z, T, h = Z0, T0, h0
         kappa = self._curvature(Z0, T0)
@@ -156,62 +161,10 @@ class Continuation:
                 return pts, tans, "stall", stalls
             if abs(kappa) > 0:
                 h = min(h, 0.8 * self.turn_max / abs(kappa))
-            # no further ahead than the cell's edge along the tangent (and two steps beyond)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                ds = np.concatenate([(box[:2] - Z[0]) / T[0], (box[2:] - Z[1]) / T[1]])
-            ds = ds[np.isfinite(ds) & (ds > 0)]
-            K = int(np.clip(math.ceil(ds.min() / h) + 2 if len(ds) else self.batch, 2, self.batch))
-            s = h * np.arange(1, K + 1)
-            ks = kappa * s
-            N = self._rot(T)
-            if abs(kappa) * s[-1] > 1e-8:
-                P = Z + np.outer(np.sin(ks) / kappa, T) + np.outer((1 - np.cos(ks)) / kappa, N)
-            else:
-                P = Z + np.outer(s, T) + np.outer(0.5 * kappa * s * s, N)
-            Tp = np.outer(np.cos(ks), T) + np.outer(np.sin(ks), N)
-            Np = self._rot(Tp)
-            a = np.zeros(K)
-            conv = np.zeros(K, bool)
-            bad = np.zeros(K, bool)
-            last = np.full(K, np.inf)
-            iters = np.zeros(K, int)
-            contraction = np.zeros(K)
-            first = np.zeros(K)
-            for it in range(8):
-                Zc = P + a[:, None] * Np
-                f, G = self._eval(Zc)      # G also gives the tangents: the last step is below tol
-                d = np.sum(G * Np, -1)
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    step = -f / d
-                live = ~conv & ~bad
-                step = np.where(live, step, 0.0)
-                a = a + step
-                iters += live
-                if it == 0:
-                    first = np.abs(step)
-                elif it == 1:
-                    contraction = np.where(first > 1e-12, np.abs(step) / np.maximum(first, 1e-300), 0.0)
-                slow = np.abs(step) > 0.5 * last
-                noise = np.abs(step) < 100 * self.tol     # round-off floor of f: stagnation is convergence
-                # anti-jump: the correction may grow along the batch (prediction error ∝ s³) but not
-                # leap between neighbours: |α_j − α_{j−1}| ≤ h/4 (α_0 = 0)
-                leap = np.abs(np.diff(np.concatenate([[0.0], np.where(np.isfinite(a), a, np.inf)]))) > 0.25 * h
-                bad |= live & (~np.isfinite(a) | leap | (slow & ~noise))
-                conv |= live & ~bad & ((np.abs(step) < self.tol) | (slow & noise))
-                last = np.where(live, np.abs(step), last)
-                if np.all(conv | bad) or (bad.any() and conv[:int(np.argmax(bad))].all()):
-                    break          # the prefix that can be accepted is settled
-            Zc = P + np.where(np.isfinite(a), a, 0.0)[:, None] * Np
-            That = self._tangent(G, Tp)
-            ok = conv & ~bad
-            # forward progress and turning, point by point
-            prevZ = np.vstack([Z[None], Zc[:-1]])
-            prevT = np.vstack([T[None], That[:-1]])
-            chord = Zc - prevZ
-            turn = np.arccos(np.clip(np.sum(That * prevT, -1), -1.0, 1.0))
-            fwd = (np.sum(chord * prevT, -1) > 0) & (np.sum(chord * That, -1) > 0)
-            good = ok & fwd & (turn <= self.turn_max)
-            J = int(np.argmin(good)) if not good.all() else K
+            K = self._batch_size(Z, T, h, box)
+            P, Tp, Np = self._predict(Z, T, h, kappa, K)
+            a, conv, bad, iters, contraction, G = self._correct(P, Np, h)
+            Zc, That, chord, turn, J = self._accepted(Z, T, P, Np, Tp, a, G, conv & ~bad)
             if J == 0:
                 h *= 0.5
                 if h < self.h_min:
@@ -253,13 +206,93 @@ class Continuation:
                              float(np.dot(Tacc[-2] if J > 1 else T, Tacc[-1])))
             kappa = dth / max(float(np.linalg.norm(chord[J - 1])), 1e-300)
             Z, T = Zacc[-1], Tacc[-1]
-            easy = (J == K and iters[:J].max() <= 4 and np.max(contraction[:J]) < 0.1
-                    and np.max(turn[:J]) < self.turn_max / 3)
-            if easy:
-                h = min(1.5 * h, self.h_max)
-            elif J < K // 2:
-                h *= 0.5
-            h = max(h, self.h_min)
+            h = self._next_h(h, J, K, iters, contraction, turn)
+
+    def _batch_size(self, Z: np.ndarray, T: np.ndarray, h: float, box: np.ndarray) -> int:
+        """Points predicted in one step: no further ahead than the cell's edge along the tangent (and
+        two steps beyond), between 2 and ``batch``."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ds = np.concatenate([(box[:2] - Z[0]) / T[0], (box[2:] - Z[1]) / T[1]])
+        ds = ds[np.isfinite(ds) & (ds > 0)]
+        return int(np.clip(math.ceil(ds.min() / h) + 2 if len(ds) else self.batch, 2, self.batch))
+
+    def _predict(self, Z: np.ndarray, T: np.ndarray, h: float, kappa: float, K: int):
+        """K points at arc lengths h, 2h, … Kh along the circle of curvature ``kappa`` through Z with
+        tangent T (a parabola where κs is negligible), their tangents and normals (scaled frame)."""
+        s = h * np.arange(1, K + 1)
+        ks = kappa * s
+        N = self._rot(T)
+        if abs(kappa) * s[-1] > 1e-8:
+            P = Z + np.outer(np.sin(ks) / kappa, T) + np.outer((1 - np.cos(ks)) / kappa, N)
+        else:
+            P = Z + np.outer(s, T) + np.outer(0.5 * kappa * s * s, N)
+        Tp = np.outer(np.cos(ks), T) + np.outer(np.sin(ks), N)
+        return P, Tp, self._rot(Tp)
+
+    def _correct(self, P: np.ndarray, Np: np.ndarray, h: float):
+        """Newton along the normals Np from the predicted points P, every point at once (≤ 8 sweeps).
+
+        Returns (offsets a, converged, bad, iterations, contraction of the second step, ∇f at the
+        last sweep's points); a point is bad when its offset is not finite, leaps from its
+        neighbour's by more than h/4, or its steps stop shrinking above the round-off floor."""
+        K = len(P)
+        a = np.zeros(K)
+        conv = np.zeros(K, bool)
+        bad = np.zeros(K, bool)
+        last = np.full(K, np.inf)
+        iters = np.zeros(K, int)
+        contraction = np.zeros(K)
+        first = np.zeros(K)
+        for it in range(8):
+            Zc = P + a[:, None] * Np
+            f, G = self._eval(Zc)      # G also gives the tangents: the last step is below tol
+            d = np.sum(G * Np, -1)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                step = -f / d
+            live = ~conv & ~bad
+            step = np.where(live, step, 0.0)
+            a = a + step
+            iters += live
+            if it == 0:
+                first = np.abs(step)
+            elif it == 1:
+                contraction = np.where(first > 1e-12, np.abs(step) / np.maximum(first, 1e-300), 0.0)
+            slow = np.abs(step) > 0.5 * last
+            noise = np.abs(step) < 100 * self.tol     # round-off floor of f: stagnation is convergence
+            # anti-jump: the correction may grow along the batch (prediction error ∝ s³) but not
+            # leap between neighbours: |α_j − α_{j−1}| ≤ h/4 (α_0 = 0)
+            leap = np.abs(np.diff(np.concatenate([[0.0], np.where(np.isfinite(a), a, np.inf)]))) > 0.25 * h
+            bad |= live & (~np.isfinite(a) | leap | (slow & ~noise))
+            conv |= live & ~bad & ((np.abs(step) < self.tol) | (slow & noise))
+            last = np.where(live, np.abs(step), last)
+            if np.all(conv | bad) or (bad.any() and conv[:int(np.argmax(bad))].all()):
+                break          # the prefix that can be accepted is settled
+        return a, conv, bad, iters, contraction, G
+
+    def _accepted(self, Z, T, P, Np, Tp, a, G, ok):
+        """The corrected points and tangents, the chords and turns from point to point, and J, the
+        length of the prefix that converged (``ok``), moves forward and turns at most ``turn_max``."""
+        Zc = P + np.where(np.isfinite(a), a, 0.0)[:, None] * Np
+        That = self._tangent(G, Tp)
+        prevZ = np.vstack([Z[None], Zc[:-1]])
+        prevT = np.vstack([T[None], That[:-1]])
+        chord = Zc - prevZ
+        turn = np.arccos(np.clip(np.sum(That * prevT, -1), -1.0, 1.0))
+        fwd = (np.sum(chord * prevT, -1) > 0) & (np.sum(chord * That, -1) > 0)
+        good = ok & fwd & (turn <= self.turn_max)
+        J = int(np.argmin(good)) if not good.all() else len(P)
+        return Zc, That, chord, turn, J
+
+    def _next_h(self, h: float, J: int, K: int, iters, contraction, turn) -> float:
+        """Step control: ×1.5 (to h_max) after an easy batch (all accepted, ≤ 4 iterations, fast
+        contraction, little turning), ×0.5 if less than half was accepted; at least h_min."""
+        easy = (J == K and iters[:J].max() <= 4 and np.max(contraction[:J]) < 0.1
+                and np.max(turn[:J]) < self.turn_max / 3)
+        if easy:
+            h = min(1.5 * h, self.h_max)
+        elif J < K // 2:
+            h *= 0.5
+        return max(h, self.h_min)
 
     def _curvature(self, Z: np.ndarray, T: np.ndarray, d: float = 1e-6) -> float:
         """Signed curvature of the level curve at Z (scaled), κ = −t·H·t/|∇f| · (orientation), with

@@ -143,57 +143,85 @@ def classify(mesh: Meshing, cover: Cover, br: Branch, tol: float, xtol: float) -
     u, x = br.u.copy(), br.x.copy()
     conn, pce = br.connector.copy(), br.piece.copy()
     kin, fl = mesh.kin, mesh.flank
-    smooth = not kin.breaks
-    cellmesh = (lambda p: mesh) if smooth else (lambda p: mesh.cell(None, int(p)))  # noqa: E731
-    new_u, new_x, new_k = [], [], []
+    cellmesh = (lambda p: mesh) if not kin.breaks else (lambda p: mesh.cell(None, int(p)))  # noqa: E731
     recorded: list[Event] = [Event(k, float(uu), float(xx)) for k, uu, xx in br.events]
-    n = len(u)
-
-    # -- smooth folds: f_u changes sign between two roots of the same segment (not on a connector)
-    if n > 1:
-        fu0, fu1 = _per_step(mesh, u, x, pce, 1)
-        seg = fl.segment(u)
-        at_break = np.isin(u, fl.breaks)
-        cand = ((np.sign(fu0) != np.sign(fu1)) & (seg[:-1] == seg[1:]) & ~at_break[:-1] & ~at_break[1:]
-                & ~conn)
-        for i in np.nonzero(cand)[0]:
-            mi = cellmesh(pce[i])
-            w = _Walker(mi, u[i], x[i], u[i + 1], x[i + 1], by_u=True)  # fold: tangent along u
-            g = lambda lam: float(mi.f(*map(np.atleast_1d, w(lam)), derivs=True)[1][0])  # noqa: E731
-            if g(0.0) * g(1.0) >= 0:
-                recorded.append(Event("fold_unlocated", float(u[i]), float(x[i])))
-                continue
-            uf, xf = w(optimize.brentq(g, 0.0, 1.0, xtol=1e-14, rtol=1e-15))
-            new_u.append((i, uf)), new_x.append(xf), new_k.append("fold")
-    # -- reversals (f_x = 0): recorded, zone-continuous
-    reversals = []
-    if n > 1:
-        fx0, fx1 = _per_step(mesh, u, x, pce, 2)
-        for i in np.nonzero((np.sign(fx0) != np.sign(fx1)) & ~conn)[0]:
-            mi = cellmesh(pce[i])
-            w = _Walker(mi, u[i], x[i], u[i + 1], x[i + 1])
-            h = lambda lam: float(mi.f(*map(np.atleast_1d, w(lam)), derivs=True)[2][0])  # noqa: E731
-            if h(0.0) * h(1.0) < 0:
-                lam = optimize.brentq(h, 0.0, 1.0, xtol=1e-14)
-                ur, xr = w(lam)
-                reversals.append(Event("reversal", ur, xr))
-            else:
-                recorded.append(Event("reversal_unlocated", float(u[i]), float(x[i])))
+    folds = _folds(mesh, cellmesh, u, x, pce, conn, recorded)
+    reversals = _reversals(mesh, cellmesh, u, x, pce, conn, recorded)
     kinds = np.array([""] * len(u), dtype=object)
-    # insert folds (descending index so earlier indices stay valid)
-    for (i, uf), xf, kd in sorted(zip(new_u, new_x, new_k), key=lambda t: -t[0][0]):
+    u, x, kinds, conn, pce = _insert_folds(folds, u, x, kinds, conn, pce)
+    _mark_junctions_and_joins(fl, u, x, conn, kinds, recorded)
+    u, x, kinds, valid, depth, conn, pce = _validity(mesh, cover, cellmesh, u, x, kinds, conn, pce, tol, xtol)
+    q = to_s2(kin(x), mesh.geometry(u)[0])
+    _mark_ends(fl, u, x, kinds, recorded)
+    events = [Event(str(k), float(uu), float(xx)) for k, uu, xx in zip(kinds, u, x) if k]
+    events += reversals + recorded
+    return ClassifiedBranch(u, x, fl.segment(u), q, depth, valid, kinds, events, conn, pce, fl.segment_names,
+                            np.asarray(fl.breaks))
+
+
+def _folds(mesh: Meshing, cellmesh, u, x, pce, conn, recorded: list) -> list[tuple[int, float, float]]:
+    """Smooth folds: f_u changes sign between two roots of the same segment (not on a connector);
+    (step index, u, x) of each located fold, an unlocated one recorded as an event."""
+    out = []
+    if len(u) < 2:
+        return out
+    fl = mesh.flank
+    fu0, fu1 = _per_step(mesh, u, x, pce, 1)
+    seg = fl.segment(u)
+    at_break = np.isin(u, fl.breaks)
+    cand = ((np.sign(fu0) != np.sign(fu1)) & (seg[:-1] == seg[1:]) & ~at_break[:-1] & ~at_break[1:]
+            & ~conn)
+    for i in np.nonzero(cand)[0]:
+        mi = cellmesh(pce[i])
+        w = _Walker(mi, u[i], x[i], u[i + 1], x[i + 1], by_u=True)  # fold: tangent along u
+        g = lambda lam: float(mi.f(*map(np.atleast_1d, w(lam)), derivs=True)[1][0])  # noqa: E731
+        if g(0.0) * g(1.0) >= 0:
+            recorded.append(Event("fold_unlocated", float(u[i]), float(x[i])))
+            continue
+        uf, xf = w(optimize.brentq(g, 0.0, 1.0, xtol=1e-14, rtol=1e-15))
+        out.append((i, uf, xf))
+    return out
+
+
+def _reversals(mesh: Meshing, cellmesh, u, x, pce, conn, recorded: list) -> list[Event]:
+    """Reversals (f_x = 0 between two roots, not on a connector): recorded, zone-continuous."""
+    out = []
+    if len(u) < 2:
+        return out
+    fx0, fx1 = _per_step(mesh, u, x, pce, 2)
+    for i in np.nonzero((np.sign(fx0) != np.sign(fx1)) & ~conn)[0]:
+        mi = cellmesh(pce[i])
+        w = _Walker(mi, u[i], x[i], u[i + 1], x[i + 1])
+        h = lambda lam: float(mi.f(*map(np.atleast_1d, w(lam)), derivs=True)[2][0])  # noqa: E731
+        if h(0.0) * h(1.0) < 0:
+            lam = optimize.brentq(h, 0.0, 1.0, xtol=1e-14)
+            ur, xr = w(lam)
+            out.append(Event("reversal", ur, xr))
+        else:
+            recorded.append(Event("reversal_unlocated", float(u[i]), float(x[i])))
+    return out
+
+
+def _insert_folds(folds, u, x, kinds, conn, pce):
+    """The branch with the folds inserted after their steps (descending index, so that earlier
+    indices stay valid)."""
+    for i, uf, xf in sorted(folds, key=lambda t: -t[0]):
         u = np.insert(u, i + 1, uf)
         x = np.insert(x, i + 1, xf)
-        kinds = np.insert(kinds, i + 1, kd)
+        kinds = np.insert(kinds, i + 1, "fold")
         conn = np.insert(conn, i, conn[i])
         pce = np.insert(pce, i, pce[i])
-    # junction folds: x extremal at a vertex lying on a junction
+    return u, x, kinds, conn, pce
+
+
+def _mark_junctions_and_joins(fl, u, x, conn, kinds, recorded: list) -> None:
+    """Junction folds (x extremal at a vertex on a flank junction) and cam joins (a run of connector
+    steps, x extremal there when the branch comes back), marked in ``kinds``."""
     onj = np.isin(u, fl.breaks[1:-1])
     dxl = np.diff(x)
     for j in np.nonzero(onj)[0]:
         if 0 < j < len(u) - 1 and dxl[j - 1] * dxl[j] < 0:
             kinds[j] = "junction"
-    # cam joins: a run of connector steps; x extremal there when the branch comes back
     j = 0
     while j < len(conn):
         if not conn[j]:
@@ -209,11 +237,13 @@ def classify(mesh: Meshing, cover: Cover, br: Branch, tol: float, xtol: float) -
             kinds[a] = "cam_join"
         j = k + 1
 
-    # -- validity
-    q = to_s2(kin(x), mesh.geometry(u)[0])
+
+def _validity(mesh: Meshing, cover: Cover, cellmesh, u, x, kinds, conn, pce, tol: float, xtol: float):
+    """Cover depth and validity (depth ≤ tol) of every root, the validity changes located exactly and
+    inserted; returns (u, x, kinds, valid, depth, connector, piece)."""
+    q = to_s2(mesh.kin(x), mesh.geometry(u)[0])
     depth, xcov = cover.depth_split(q, x, LOCAL_WINDOW)
     valid = depth <= tol
-    # locate validity changes exactly
     chg = np.nonzero(valid[:-1] != valid[1:])[0]
     ins = [_locate_change(mesh, cover, u, x, i, valid, xcov, tol, xtol, bool(conn[i]), cellmesh(pce[i]))
            for i in chg]
@@ -225,18 +255,18 @@ def classify(mesh: Meshing, cover: Cover, br: Branch, tol: float, xtol: float) -
         depth = np.insert(depth, i + 1, 0.0)
         conn = np.insert(conn, i, conn[i])
         pce = np.insert(pce, i, pce[i])
-    q = to_s2(kin(x), mesh.geometry(u)[0])
-    # branch ends
+    return u, x, kinds, valid, depth, conn, pce
+
+
+def _mark_ends(fl, u, x, kinds, recorded: list) -> None:
+    """The kind of the branch's two ends, unless an event already marks them: stall, tip, root,
+    domain (|x| at X_LIMIT) or end."""
     stalls = {(round(e.u, 12), round(e.x, 12)) for e in recorded if e.kind == "stall"}
     for j in (0, len(u) - 1):
         if not kinds[j]:
             kinds[j] = ("stall" if (round(float(u[j]), 12), round(float(x[j]), 12)) in stalls
                         else "tip" if u[j] <= 1e-12 else "root" if u[j] >= fl.length - 1e-12
                         else "domain" if abs(abs(x[j]) - X_LIMIT) < 1e-12 else "end")
-    events = [Event(str(k), float(uu), float(xx)) for k, uu, xx in zip(kinds, u, x) if k]
-    events += reversals + recorded
-    return ClassifiedBranch(u, x, fl.segment(u), q, depth, valid, kinds, events, conn, pce, fl.segment_names,
-                            np.asarray(fl.breaks))
 
 
 def _locate_change(mesh, cover, u, x, i, valid, xcov, tol, xtol, connector=False, step_mesh=None):

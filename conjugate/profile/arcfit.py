@@ -241,9 +241,26 @@ def fit_flank(q: np.ndarray, mode: str = "clearance", x0: np.ndarray | None = No
 
 
 def _fit(q: np.ndarray, mode: str, v0: np.ndarray, keep_out, continuous: bool, line: bool) -> FitResult:
-    """:func:`fit_flank` from the start ``v0``; ``line`` False keeps L at v0's (0: no line)."""
-    free = np.array([True, True, True, line, True, True])
+    """:func:`fit_flank` from the start ``v0``; ``line`` False keeps L at v0's (0: no line).
 
+    The parameters are offsets from v0 scaled by _SCALE (:func:`_scaled`); a least-squares fit first
+    (:func:`_lsq`), then for ``clearance`` SLSQP from it shifted clear (:func:`_clearance`)."""
+    free = np.array([True, True, True, line, True, True])
+    full, res, lb = _scaled(q, v0, free)
+    ls = optimize.least_squares(res, np.clip(np.zeros(len(lb)), lb, np.inf), bounds=(lb, np.full(len(lb), np.inf)),
+                                xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=20000)
+    if ls.status <= 0:
+        raise ValueError(f"least-squares arc fit did not converge: {ls.message} (cost {ls.cost:.3g} µm²)")
+    lsq = FlankFit.from_vector(v0 + full(ls.x) * _SCALE)
+    d_lsq = res(ls.x)
+    if mode == "lsq":
+        return FitResult(lsq, mode, d_lsq, lsq.piece_of(q), lsq, d_lsq, int(ls.nfev))
+    return _clearance(q, v0, free, full, res, lb, ls.x, lsq, d_lsq, keep_out, continuous)
+
+
+def _scaled(q: np.ndarray, v0: np.ndarray, free: np.ndarray):
+    """(full, res, lb): the six parameters from the scaled offsets of the free ones, the deviations
+    (µm) of the points q as a function of those offsets, and their lower bounds (L ≥ 0, radii ≥ 1 µm)."""
     def full(zf):   # scaled offsets of the free parameters → all six
         z = np.zeros(6)
         z[free] = zf
@@ -255,63 +272,55 @@ def _fit(q: np.ndarray, mode: str, v0: np.ndarray, keep_out, continuous: bool, l
     lb6 = np.full(6, -np.inf)
     lb6[3] = -v0[3] / UM  # L >= 0
     lb6[4], lb6[5] = (1e-3 - v0[4]) / UM, (1e-3 - v0[5]) / UM
-    lb = lb6[free]
-    z0 = np.clip(np.zeros(len(lb)), lb, np.inf)
-    ls = optimize.least_squares(res, z0, bounds=(lb, np.full(len(lb), np.inf)), xtol=1e-14, ftol=1e-14,
-                                gtol=1e-14, max_nfev=20000)
-    if ls.status <= 0:
-        raise ValueError(f"least-squares arc fit did not converge: {ls.message} (cost {ls.cost:.3g} µm²)")
-    z_lsq = ls.x
-    lsq = FlankFit.from_vector(v0 + full(z_lsq) * _SCALE)
-    d_lsq = res(z_lsq)
-    if mode == "lsq":
-        return FitResult(lsq, mode, d_lsq, lsq.piece_of(q), lsq, d_lsq, int(ls.nfev))
+    return full, res, lb6[free]
 
-    # clearance: start from the lsq fit shifted to the free side by its worst cut, then SLSQP
-    z6 = full(z_lsq)
-    shift = max(0.0, -d_lsq.min()) + 1e-3
-    # moving T along −n by `shift` µm with both radii adjusted keeps the chain's shape and
-    # moves every point's deviation up by `shift`
-    nvec = lsq.n
+
+def _shifted(z6: np.ndarray, nvec: np.ndarray, shift: float) -> np.ndarray:
+    """Scaled offsets with T moved along −n by ``shift`` µm and both radii adjusted: the chain's shape
+    kept, every point's deviation raised by ``shift``."""
     z6[0] -= shift * nvec[0]
     z6[1] -= shift * nvec[1]
     z6[4] += shift
     z6[5] -= shift
-    z_start = np.maximum(z6[free], lb)
-    hist = []
+    return z6
 
-    def obj(z):
-        r = res(z)
-        return float(r @ r)
 
-    def jac(z):
-        return 2 * res(z) @ _fd_jac(res, z)
+def _margin_function(q: np.ndarray, paths: list, v0: np.ndarray, full, continuous: bool, n: int):
+    """The clearance each constrained point must keep (µm) as a function of the scaled offsets: zero
+    for the sampled fit; for the continuous one, the max over a sample's two intervals of
+    A + k_chain(z)·B (:func:`continuity_terms`), with the chain's own curvature bound
+    k_chain = 1/min(ρc, ρv) of the parameters being evaluated (no assumed radius), plus
+    CLEARANCE_FLOOR_UM; kept per curvature bound (it depends on the radii only)."""
+    if not continuous:
+        return lambda z: np.zeros(n)
+    terms = [continuity_terms(p) for p in [q] + paths]
+    A = np.concatenate([t[0] for t in terms]) / UM
+    B = np.concatenate([t[1] for t in terms]) / UM
+    margins: dict[float, np.ndarray] = {}
 
+    def margin_of(z):
+        v = v0 + full(z) * _SCALE
+        k_chain = 1.0 / max(min(v[4], v[5]), 1e-300)
+        if k_chain not in margins:
+            if len(margins) > 64:
+                margins.clear()
+            margins[k_chain] = np.max(A + k_chain * B, axis=1) + CLEARANCE_FLOOR_UM
+        return margins[k_chain]
+    return margin_of
+
+
+def _clearance(q, v0, free, full, res, lb, z_lsq, lsq: FlankFit, d_lsq, keep_out, continuous: bool) -> FitResult:
+    """The clearance fit: from the lsq fit shifted to the free side by its worst cut (and further if a
+    keep-out point is cut), SLSQP on the squared deviations with every point (and keep-out point) at
+    least its margin clear (:func:`_slsqp`)."""
+    shift = max(0.0, -d_lsq.min()) + 1e-3
+    nvec = lsq.n
+    z_start = np.maximum(_shifted(full(z_lsq), nvec, shift)[free], lb)
     paths = [] if keep_out is None else ([np.asarray(keep_out, float)] if not isinstance(keep_out, list)
                                          else [np.asarray(k, float) for k in keep_out])
     paths = [k for k in paths if len(k)]
     qc = q if not paths else np.concatenate([q] + paths)
-    if continuous:
-        # margin(z) = max over a sample's two intervals of A + k_chain(z)·B (continuity_terms), with the
-        # chain's own curvature bound k_chain = 1/min(ρc, ρv) of the parameters being evaluated: the
-        # margins the result meets are those of the result, whatever its radii (no assumed radius)
-        terms = [continuity_terms(p) for p in [q] + paths]
-        A = np.concatenate([t[0] for t in terms]) / UM
-        B = np.concatenate([t[1] for t in terms]) / UM
-
-        margins: dict[float, np.ndarray] = {}
-
-        def margin_of(z):   # depends on the radii only: kept per curvature bound (the difference
-            v = v0 + full(z) * _SCALE      # quotients of the other four parameters reuse it)
-            k_chain = 1.0 / max(min(v[4], v[5]), 1e-300)
-            if k_chain not in margins:
-                if len(margins) > 64:
-                    margins.clear()
-                margins[k_chain] = np.max(A + k_chain * B, axis=1) + CLEARANCE_FLOOR_UM
-            return margins[k_chain]
-    else:
-        def margin_of(z):
-            return np.zeros(len(qc))
+    margin_of = _margin_function(q, paths, v0, full, continuous, len(qc))
 
     def cres(z):
         return _deviation(v0 + full(z) * _SCALE, qc) / UM - margin_of(z)
@@ -319,26 +328,8 @@ def _fit(q: np.ndarray, mode: str, v0: np.ndarray, keep_out, continuous: bool, l
     # start feasible for the keep-out points too
     shift2 = max(0.0, -cres(z_start).min())
     if shift2 > 0:
-        z6 = full(z_start)
-        z6[0] -= (shift2 + 1e-3) * nvec[0]
-        z6[1] -= (shift2 + 1e-3) * nvec[1]
-        z6[4] += shift2 + 1e-3
-        z6[5] -= shift2 + 1e-3
-        z_start = z6[free]
-    cons = {"type": "ineq", "fun": cres, "jac": lambda z: _fd_jac(cres, z)}
-    z, restarts, nit = z_start, 0, 0
-    while True:
-        out = optimize.minimize(obj, z, jac=jac, method="SLSQP", constraints=[cons],
-                                bounds=list(zip(lb, [None] * len(lb))),
-                                options={"maxiter": 500, "ftol": 1e-12},
-                                callback=lambda z: hist.append(obj(z)))
-        nit += int(out.nit)
-        z = out.x
-        # SLSQP status 8 ("positive directional derivative in line search"): restart from there
-        # (continuous mode; the sampled mode keeps its single run, and records a stall)
-        if out.status != 8 or restarts >= MAX_RESTARTS or not continuous:
-            break
-        restarts += 1
+        z_start = _shifted(full(z_start), nvec, shift2 + 1e-3)[free]
+    z, out, restarts, nit, hist = _slsqp(res, cres, z_start, lb, continuous)
     d = res(z)
     dc = cres(z)
     stalled = out.status == 8 and len(hist) >= 3 and np.ptp(hist[-3:]) <= 1e-5 * max(hist[-1], 1e-30)
@@ -354,8 +345,37 @@ def _fit(q: np.ndarray, mode: str, v0: np.ndarray, keep_out, continuous: bool, l
     if info["accepted_stalled"]:
         warnings.warn(f"clearance arc fit: SLSQP stalled (status 8) after {restarts} restarts; accepted: "
                       f"feasible (constraint min {dc.min():.3g} µm) and objective stagnated", RuntimeWarning,
-                      stacklevel=3)
-    return FitResult(fit, mode, d, fit.piece_of(q), lsq, d_lsq, nit, info)
+                      stacklevel=4)
+    return FitResult(fit, "clearance", d, fit.piece_of(q), lsq, d_lsq, nit, info)
+
+
+def _slsqp(res, cres, z_start, lb, continuous: bool):
+    """SLSQP on Σ res² subject to cres ≥ 0 from ``z_start``; a stall (status 8, "positive directional
+    derivative in line search") is restarted from where it stopped, up to MAX_RESTARTS times, in
+    continuous mode (the sampled mode keeps its single run and records the stall). Returns
+    (z, the last run's result, restarts, iterations, objective history)."""
+    hist = []
+
+    def obj(z):
+        r = res(z)
+        return float(r @ r)
+
+    def jac(z):
+        return 2 * res(z) @ _fd_jac(res, z)
+
+    cons = {"type": "ineq", "fun": cres, "jac": lambda z: _fd_jac(cres, z)}
+    z, restarts, nit = z_start, 0, 0
+    while True:
+        out = optimize.minimize(obj, z, jac=jac, method="SLSQP", constraints=[cons],
+                                bounds=list(zip(lb, [None] * len(lb))),
+                                options={"maxiter": 500, "ftol": 1e-12},
+                                callback=lambda z: hist.append(obj(z)))
+        nit += int(out.nit)
+        z = out.x
+        if out.status != 8 or restarts >= MAX_RESTARTS or not continuous:
+            break
+        restarts += 1
+    return z, out, restarts, nit, hist
 
 
 def clearance_shift(fit: FlankFit, q: np.ndarray, keep_out: list | None = None, continuous: bool = False) -> float:

@@ -53,16 +53,35 @@ def draw_tooth(case, path: str | Path, dpi: int = 120) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.patches  # noqa: F401
     import matplotlib.pyplot as plt
 
     g = tooth_geometry(case)
-    fl, d = g["flank"], case.dca
-    P, A, F, Ca, Cf = g["P"], g["A"], g["F"], g["Ca"], g["Cf"]
+    fl = g["flank"]
     h = fl.y_tip - fl.y_root                               # tooth height: the figure's length scale
     fig = plt.figure(figsize=(13, 5.6))
     gs = fig.add_gridspec(2, 2, width_ratios=(2.6, 1.0), wspace=0.12, hspace=0.45)
     ax = fig.add_subplot(gs[:, 0])
+    xd, xl = _draw_outline(ax, g, h)
+    _draw_construction(ax, case, g, h)
+    _draw_heights(ax, case, g, h, xd)
+    ol = g["outline"]
+    ys_all = np.concatenate([ol[:, 1], [g["Ca"][1], g["Cf"][1], fl.y_tip + 0.2 * h]])
+    ax.set_aspect("equal")
+    ax.set_xlim(*xl)
+    ax.set_ylim(ys_all.min() - 0.1 * h, ys_all.max() + 0.04 * h)
+    ax.set_xlabel("X1 (mm)")
+    ax.set_ylabel("Y1 (mm, from the neutral curve)")
+    ax.set_title(f"{case.name}: the DCA flexspline tooth in its frame S1 (m = {case.gear.m:g} mm, zf = "
+                 f"{case.gear.zf}, t = {case.gear.t:g} mm)", fontsize=10)
+    ax.legend(loc="upper left", fontsize=8)
+    _draw_corners(fig, gs, ax, case, g)
+    return save_figure(fig, path, dpi=dpi)
+
+
+def _draw_outline(ax, g: dict, h: float) -> tuple[float, tuple[float, float]]:
+    """The tooth outline (filled), the sharp outline, the tip, pitch and root lines and the tooth
+    axis; returns the x of the height dimensions and the x limits (mm)."""
+    fl, Cf = g["flank"], g["Cf"]
     ol, so = g["outline"], g["sharp_outline"]
     ax.fill(ol[:, 0], ol[:, 1], color="0.88", zorder=0)
     ax.plot(ol[:, 0], ol[:, 1], color="k", lw=1.4, label="FS tooth (with tip rounds and root fillets)")
@@ -74,7 +93,14 @@ def draw_tooth(case, path: str | Path, dpi: int = 120) -> Path:
         ax.text(xl[0], y, f" {name}", va="bottom", ha="left", fontsize=8, color="0.35")
     ax.axvline(0.0, color="0.5", lw=0.6, ls="-.")
     ax.text(0.0, fl.y_tip + 0.13 * h, "tooth axis Y1", ha="center", fontsize=8, color="0.35")
-    # the right flank's construction: common tangent through P, A and F; arc centres and radii
+    return xd, xl
+
+
+def _draw_construction(ax, case, g: dict, h: float) -> None:
+    """The right flank's construction: the common tangent through P, A and F, the arc centres and
+    radii, hla and hlf along the tangent, delta at P."""
+    fl, d = g["flank"], case.dca
+    P, A, F, Ca, Cf = g["P"], g["A"], g["F"], g["Ca"], g["Cf"]
     up = fl.updir
     tl = np.array([F - 0.45 * h * up, A + 0.45 * h * up])
     ax.plot(tl[:, 0], tl[:, 1], color="tab:blue", lw=0.8)
@@ -108,6 +134,11 @@ def draw_tooth(case, path: str | Path, dpi: int = 120) -> Path:
     ax.annotate(f"delta = {d.delta:g}° (tangent from Y1)", (P[0] - 0.5 * r * math.sin(fl.delta), P[1] + r),
                 xytext=(xt, P[1] + 1.25 * r), fontsize=8, color="tab:blue", va="center",
                 arrowprops=dict(arrowstyle="-", color="tab:blue", lw=0.5))
+
+
+def _draw_heights(ax, case, g: dict, h: float, xd: float) -> None:
+    """The addendum and dedendum left of the tooth (at x = xd), the thickness on the pitch line."""
+    fl, d, P = g["flank"], case.dca, g["P"]
     for y0, y1, name, mm in ((fl.y_p, fl.y_tip, "ha", d.ha), (fl.y_root, fl.y_p, "hf", d.hf)):
         ax.annotate("", (xd, y0), (xd, y1), arrowprops=dict(arrowstyle="<->", color="tab:green", lw=0.8))
         ax.text(xd - 0.03 * h, 0.5 * (y0 + y1), _label(case, name, mm).replace(" = ", " =\n", 1), fontsize=8,
@@ -116,16 +147,14 @@ def draw_tooth(case, path: str | Path, dpi: int = 120) -> Path:
     ax.annotate("", (-P[0], ys), (P[0], ys), arrowprops=dict(arrowstyle="<->", color="tab:green", lw=0.8))
     ax.text(0.0, ys - 0.03 * h, _label(case, "sp", d.sp) + "\n(thickness on the pitch line)", fontsize=8,
             color="tab:green", ha="center", va="top")
-    ax.set_aspect("equal")
-    ys_all = np.concatenate([ol[:, 1], [Ca[1], Cf[1], fl.y_tip + 0.2 * h]])
-    ax.set_xlim(*xl)
-    ax.set_ylim(ys_all.min() - 0.1 * h, ys_all.max() + 0.04 * h)
-    ax.set_xlabel("X1 (mm)")
-    ax.set_ylabel("Y1 (mm, from the neutral curve)")
-    ax.set_title(f"{case.name}: the DCA flexspline tooth in its frame S1 (m = {case.gear.m:g} mm, zf = "
-                 f"{case.gear.zf}, t = {case.gear.t:g} mm)", fontsize=10)
-    ax.legend(loc="upper left", fontsize=8)
-    # the tip round and the root fillet, magnified about their centres in the right column
+
+
+def _draw_corners(fig, gs, ax, case, g: dict) -> None:
+    """The tip round and the root fillet, magnified about their centres in the right column (each
+    framed in the main view)."""
+    import matplotlib.patches
+
+    d, ol, so = case.dca, g["outline"], g["sharp_outline"]
     for row, (corner, key, tag) in enumerate(((g["tip"], "tip_round", "a"), (g["fillet"], "root_fillet", "b"))):
         zoom = fig.add_subplot(gs[row, 1])
         if corner is None:
@@ -135,10 +164,9 @@ def draw_tooth(case, path: str | Path, dpi: int = 120) -> Path:
         c, p1, p2 = corner
         rad = getattr(d, key)
         w = 2.4 * rad
-        for a_ in (zoom,):
-            a_.fill(ol[:, 0], ol[:, 1], color="0.88")
-            a_.plot(ol[:, 0], ol[:, 1], color="k", lw=1.4)
-            a_.plot(so[:, 0], so[:, 1], color="k", lw=0.7, ls=":")
+        zoom.fill(ol[:, 0], ol[:, 1], color="0.88")
+        zoom.plot(ol[:, 0], ol[:, 1], color="k", lw=1.4)
+        zoom.plot(so[:, 0], so[:, 1], color="k", lw=0.7, ls=":")
         tt = np.linspace(0, 2 * math.pi, 200)
         zoom.plot(c[0] + rad * np.cos(tt), c[1] + rad * np.sin(tt), color="tab:purple", lw=0.6, ls="--")
         zoom.plot(*c, "o", ms=3, color="tab:purple")
@@ -153,7 +181,6 @@ def draw_tooth(case, path: str | Path, dpi: int = 120) -> Path:
         ax.add_patch(matplotlib.patches.Rectangle((c[0] - w, c[1] - w), 2 * w, 2 * w, fill=False,
                                                   edgecolor="tab:purple", lw=0.8))
         ax.text(c[0] + w, c[1] + w, f" ({tag})", color="tab:purple", fontsize=8, va="bottom")
-    return save_figure(fig, path, dpi=dpi)
 
 
 def main(argv=None) -> int:
