@@ -35,6 +35,7 @@ import numpy as np
 from casefile import Case, CaseError
 from conjugate.geometry.curves import Arc, Line
 from conjugate.geometry.dca import DCAFlank
+from conjugate.geometry.manufacture import ToothBlank
 from conjugate.geometry.plane import circle_intersections, fillet_between, nearest_by_angle, reversed_piece
 
 from .chain import Labelled, arc_between, mirror_piece, polar_angle, rotate_piece, signed_area
@@ -186,7 +187,7 @@ def fs_tooth(case: Case, source: str = "") -> FSTooth:
         raise CaseError("dca.root_fillet", rf, "the root fillet does not fit: fillets of adjacent teeth "
                         f"overlap (this one reaches the root circle at {math.degrees(root_half):.4f}°, "
                         f"beyond half the pitch {math.degrees(half_pitch):.4f}°); the largest root "
-                        f"fillet that fits this tooth is {_floor4(max_root_fillet(case))} mm", source)
+                        f"fillet that fits this tooth is {_floor4(ToothBlank.from_case(case).max_fillet_axis())} mm", source)
     return FSTooth(zf=zf, r_m=r_m, r_bore=r_bore, r_root=r_root, r_tip=r_tip, fillet=rf, convex=convex,
                    line=line, concave=concave, root_fillet=fillet, tip_half_angle=tip_half,
                    root_half_angle=root_half, tip_round=round_arc)
@@ -224,19 +225,3 @@ def _tip_round(ca: np.ndarray, fl: DCAFlank, r_tip: float, rt: float, T: np.ndar
 def _floor4(x: float) -> str:
     """x (mm) rounded down to 4 decimals, as text: a suggested largest value is accepted itself."""
     return f"{math.floor(x * 1e4) / 1e4:.4f}"
-
-
-def max_root_fillet(case: Case) -> float:
-    """Largest root fillet radius (mm) that fits: tangent to the concave arc, the root circle and
-    the tooth-space axis (where the fillets of two adjacent teeth would meet)."""
-    from scipy.optimize import brentq
-
-    fl = DCAFlank.from_case(case)
-    r_root = case.r_m + fl.y_root
-    cf = fl.Cf + np.array([0.0, case.r_m])
-    a = math.pi / case.gear.zf
-    e = np.array([math.sin(a), math.cos(a)])
-    f = lambda r: float(np.linalg.norm((r_root + r) * e - cf)) - (fl.rho_f - r)  # noqa: E731
-    if f(0.0) >= 0:
-        return 0.0
-    return brentq(f, 0.0, fl.rho_f, xtol=1e-12)

@@ -215,15 +215,16 @@ def test_tip_clearance_against_shapely(case160, precise_design):
 @pytest.mark.parametrize("rf", [0.005, 0.012, 0.02, 0.026])
 def test_root_land_matches_meshing(case160, rf):
     """Root land, tip thickness and the tip flat of conjugate.geometry.manufacture against the FS ring that
-    meshing.fs_geometry builds (1e-12 mm), and the largest fillet against meshing's (1e-10 mm)."""
-    from meshing.fs_geometry import fs_tooth, max_root_fillet
+    meshing.fs_geometry builds (1e-12 mm); the largest fillet (its centre on the tooth-space axis, by
+    root finding) leaves no root land by the fillet's own construction (circle intersections), 1e-9 mm."""
+    from meshing.fs_geometry import fs_tooth
 
     tb = ToothBlank.from_case(case160)
     c = dataclasses.replace(case160, dca=dataclasses.replace(case160.dca, root_fillet=rf, tip_round=0.0))
     ft = fs_tooth(c)
     assert abs(tb.root_land(rf) - 2 * ft.r_root * (math.pi / 160 - ft.root_half_angle)) < 1e-12
     assert abs(tb.tip_thickness() - 2 * ft.r_tip * ft.tip_half_angle) < 1e-12
-    assert abs(tb.max_fillet_axis() - max_root_fillet(case160)) < 1e-10
+    assert abs(tb.root_land(tb.max_fillet_axis())) < 1e-9
     c = dataclasses.replace(case160, dca=dataclasses.replace(case160.dca, tip_round=0.03))
     assert abs(tb.tip_round(0.03)[3] - 2 * fs_tooth(c).r_tip * fs_tooth(c).tip_half_angle) < 1e-9
     land = tb.root_land(rf)

@@ -19,7 +19,8 @@ from conjugate.motion.kinematics import Kinematics, rotate
 from meshing.build import cam_area, cam_points, prepare
 from meshing.chain import check_closed, distance_to_piece, signed_area
 from meshing.cs_geometry import CSRing
-from meshing.fs_geometry import fs_tooth, max_root_fillet
+from conjugate.geometry.manufacture import ToothBlank
+from meshing.fs_geometry import fs_tooth
 from meshing.interference import InterferenceError, assembly_poses, overlap
 from meshing.sizes import sizes_for
 
@@ -162,7 +163,7 @@ def test_cam_area_against_polygon(case):
 
 
 def test_root_fillet_that_does_not_fit_is_caught(case):
-    rmax = max_root_fillet(case)
+    rmax = ToothBlank.from_case(case).max_fillet_axis()
     assert 0.02 < rmax < 0.03
     fs_tooth(_with("dca", root_fillet=rmax * 0.999))
     with pytest.raises(CaseError, match="root fillet does not fit") as e:

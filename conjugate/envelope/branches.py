@@ -128,40 +128,33 @@ def project(mesh: Meshing, u: np.ndarray, x: np.ndarray, iters: int = 8):
     return u, x, np.abs(mesh.f(u, x))
 
 
-def solve_x(mesh: Meshing, u: np.ndarray, x0: np.ndarray, iters: int = 30, tol: float = 1e-14):
-    """Newton in x at fixed u (vectorised): roots of f(u, ·) near x0.
-
-    Stops when every step is below ``tol`` rad (quadratic convergence makes the
-    last step's error ≈ tol², i.e. round-off) or when the steps stop shrinking.
-    """
-    x = np.asarray(x0, float).copy()
-    u = np.broadcast_to(np.asarray(u, float), x.shape)
+def _newton(mesh: Meshing, u: np.ndarray, x: np.ndarray, var: int, iters: int, tol: float) -> np.ndarray:
+    """Vectorised Newton on f(u, x) = 0 in one variable (var 0: u, 1: x) with the other fixed; returns
+    that variable. Stops when every step is below ``tol`` (quadratic convergence makes the last step's
+    error ≈ tol², i.e. round-off) or when the steps stop shrinking."""
+    z = (u, x)[var]
     last = np.inf
     for _ in range(iters):
-        f, _, fx = mesh.f(u, x, derivs=True)
-        dx = -f / fx
-        x = x + dx
-        big = np.max(np.abs(dx)) if dx.size else 0.0
+        f, fu, fx = mesh.f(*((z, x) if var == 0 else (u, z)), derivs=True)
+        dz = -f / (fu if var == 0 else fx)
+        z = z + dz
+        big = np.max(np.abs(dz)) if dz.size else 0.0
         if big < tol or (big < 1e-12 and big >= 0.5 * last):
             break
         last = big
-    return x
+    return z
+
+
+def solve_x(mesh: Meshing, u: np.ndarray, x0: np.ndarray, iters: int = 30, tol: float = 1e-14):
+    """Newton in x at fixed u (vectorised): roots of f(u, ·) near x0, to steps below ``tol`` rad."""
+    x = np.asarray(x0, float).copy()
+    return _newton(mesh, np.broadcast_to(np.asarray(u, float), x.shape), x, 1, iters, tol)
 
 
 def solve_u(mesh: Meshing, x: np.ndarray, u0: np.ndarray, iters: int = 30, tol: float = 1e-14):
-    """Newton in u at fixed x (vectorised): roots of f(·, x) near u0 (stopping as :func:`solve_x`)."""
+    """Newton in u at fixed x (vectorised): roots of f(·, x) near u0, to steps below ``tol`` mm."""
     u = np.asarray(u0, float).copy()
-    x = np.broadcast_to(np.asarray(x, float), u.shape)
-    last = np.inf
-    for _ in range(iters):
-        f, fu, _ = mesh.f(u, x, derivs=True)
-        du = -f / fu
-        u = u + du
-        big = np.max(np.abs(du)) if du.size else 0.0
-        if big < tol or (big < 1e-12 and big >= 0.5 * last):
-            break
-        last = big
-    return u
+    return _newton(mesh, u, np.broadcast_to(np.asarray(x, float), u.shape), 0, iters, tol)
 
 
 # ---------------------------------------------------------------------------- seeds
