@@ -10,7 +10,7 @@ import numpy as np
 
 from conjugate.profile.arcfit import continuity_margins
 from conjugate.envelope.branches import project
-from conjugate.stages.profile import EDGE_SEGMENTS, build_profile, corner_trace, fit_input, near_flank
+from conjugate.profile.build import EDGE_SEGMENTS, build_profile, corner_trace, fit_input, near_flank
 from conjugate.envelope.meshing import Meshing, to_s2
 from conjugate.envelope.solver import solve
 

@@ -406,7 +406,7 @@ def test_backlash_at_the_cam_joins_against_the_single_tooth_pose():
 
     from conjugate.backlash.cycle import fs_tooth_pieces
     from conjugate.stages.backlash import join_events
-    from conjugate.stages.profile import build_profile
+    from conjugate.profile.build import build_profile
     from conjugate.geometry.curves import sample_chain
     from conjugate.geometry.dca import DCAFlank
     from conjugate.motion.kinematics import Kinematics, rotate

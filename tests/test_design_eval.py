@@ -19,7 +19,7 @@ import pytest
 from conjugate.backlash.cycle import fs_tooth_pieces, statistics, tooth_poses
 from conjugate.backlash.sector import (SectorGap, engaged_backlash, lattice_step_deg, quarter_check,
                                        two_space_pieces)
-from conjugate.stages.profile import build_profile
+from conjugate.profile.build import build_profile
 from pipeline.optimise.evaluate import EvalSettings, evaluate
 from conjugate.geometry.distance import Chain, chain_gap
 from conjugate.motion.tabulated import TabulatedEllipse, precise_kinematics
@@ -62,7 +62,7 @@ def rounded_stages():
     same lattice on both sides."""
     from casefile import load_case
     from conjugate.stages.backlash import run_design
-    from conjugate.stages.profile import fit_input
+    from conjugate.profile.build import fit_input
     from conjugate.envelope.solver import solve
 
     base = load_case(Path(__file__).resolve().parent.parent / "cases" / "dca160.toml")

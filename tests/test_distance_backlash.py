@@ -29,7 +29,7 @@ def precise():
     res = solve(CASE, "precise")
     p = res.points()
     q = np.column_stack([p["x2"], p["y2"]])
-    from conjugate.stages.profile import build_profile
+    from conjugate.profile.build import build_profile
 
     fr, ts = build_profile(CASE, "precise", q)     # as the pipeline does (clearance + tip-corner trace)
     zones = [z.phi1_deg for z in res.zones if z.flank == "right"]
@@ -132,7 +132,7 @@ def test_clearance_fit_keeps_clear_of_conjugate_points_and_tip_corner(precise):
     """The clearance fit cuts neither a conjugate point nor the FS tip-corner trace (which
     bounds the swept region beyond zone II's tip end); without the corner constraint the fitted
     convex arc cuts that trace (this is what the constraint is for)."""
-    from conjugate.stages.profile import build_profile, keep_out_points
+    from conjugate.profile.build import build_profile, keep_out_points
 
     p, q, *_ = precise
     ko = keep_out_points(CASE, "precise", q)

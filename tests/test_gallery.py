@@ -56,7 +56,7 @@ def test_gallery_gear_through_the_mesh_checks(name):
     from conjugate.geometry.dca import DCAFlank
     from conjugate.geometry.distance import Chain
     from conjugate.motion.kinematics import Kinematics
-    from conjugate.stages.profile import build_profile
+    from conjugate.profile.build import build_profile
     from conjugate.profile.toothspace import MIN_PIECE_M
     from meshing.build import prepare
     from meshing.cs_geometry import CSRing

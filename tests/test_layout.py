@@ -111,6 +111,24 @@ def upward(root: Path) -> list[str]:
     return sorted(bad)
 
 
+# inside conjugate: each subpackage may import the ones before it (conjugate/zoom.py, a numerical helper,
+# with geometry); the stages, the package's __main__ and the names kept for fem/ come last
+CONJUGATE_LAYERS = ("geometry", "motion", "envelope", "profile", "backlash", "stages")
+
+
+def conjugate_layer(module: str) -> int:
+    parts = module.split(".")
+    if len(parts) > 1 and parts[1] in CONJUGATE_LAYERS:
+        return CONJUGATE_LAYERS.index(parts[1])
+    return 0 if parts[1:] == ["zoom"] else len(CONJUGATE_LAYERS)
+
+
+def upward_in_conjugate(root: Path) -> list[str]:
+    """Imports from a conjugate subpackage of one that comes later (geometry → … → stages)."""
+    return sorted(f"{me} imports {d}" for me, deps in graph(root).items() if me.startswith("conjugate.")
+                  for d in deps if d.startswith("conjugate.") and conjugate_layer(d) > conjugate_layer(me))
+
+
 def private_imports(root: Path) -> list[str]:
     """``from M import _name`` where M is another module than the importing one."""
     bad = []
@@ -134,6 +152,10 @@ def test_data_flows_one_way():
     assert upward(ROOT) == []
 
 
+def test_conjugate_subpackages_flow_one_way():
+    assert upward_in_conjugate(ROOT) == []
+
+
 def test_no_private_imports_across_modules():
     assert private_imports(ROOT) == []
 
@@ -149,7 +171,13 @@ def test_the_checks_can_fail(tmp_path):
     (tmp_path / "conjugate" / "c.py").write_text("import meshing.d\n")
     (tmp_path / "meshing" / "d.py").write_text("")
     (tmp_path / "casefile" / "e.py").write_text("from conjugate import c\n")
-    assert circles(graph(tmp_path)) == [["pipeline.a", "pipeline.b"]]
+    for sub in ("geometry", "profile"):
+        (tmp_path / "conjugate" / sub).mkdir()
+        (tmp_path / "conjugate" / sub / "__init__.py").write_text("")
+    (tmp_path / "conjugate" / "geometry" / "g.py").write_text("def f():\n    from conjugate.profile.p import t\n")
+    (tmp_path / "conjugate" / "profile" / "p.py").write_text("from conjugate.geometry import g\n")
+    assert circles(graph(tmp_path)) == [["conjugate.geometry.g", "conjugate.profile.p"], ["pipeline.a", "pipeline.b"]]
+    assert upward_in_conjugate(tmp_path) == ["conjugate.geometry.g imports conjugate.profile.p"]
     assert upward(tmp_path) == ["casefile.e imports conjugate.c", "conjugate.c imports meshing.d"]
     assert private_imports(tmp_path) == ["pipeline/a.py:1 imports pipeline.b._helper"]
 

@@ -130,7 +130,7 @@ def test_interference_and_tip_round_checks_are_live(mfg):
     finds the overlap and the constraint rejects it; the "lsq" design the stages build from it (moved
     clear by its deepest cut, ``cs_profile.build_profile``) is accepted. A tip round too large to fit
     is caught."""
-    from conjugate.stages.profile import build_profile, fit_input
+    from conjugate.profile.build import build_profile, fit_input
     from pipeline.optimise.evaluate import as_designed, backlash_step
     from conjugate.envelope.solver import solve
     from conjugate.profile.toothspace import CSToothSpace

@@ -201,7 +201,7 @@ def _dense_valid(res, per_step=8):
 
 @pytest.fixture(scope="module")
 def rounded_profile(rounded_case, rounded):
-    from conjugate.stages.profile import build_profile, fit_input
+    from conjugate.profile.build import build_profile, fit_input
 
     qf, edge = fit_input(rounded["precise"])
     fr, ts = build_profile(rounded_case, "precise", qf, edge)
@@ -211,7 +211,8 @@ def rounded_profile(rounded_case, rounded):
 def test_fit_input_is_what_the_profile_stage_reads(tmp_path, rounded, rounded_profile):
     """The in-memory fit input (benchmarks, the Python API) equals the stage's: the conjugate stage's
     cs_conjugate.csv read back and split (written with 15 significant digits, hence 1e-12 mm)."""
-    from conjugate.stages.profile import load_conjugate_points, split_edge_points
+    from conjugate.profile.build import split_edge_points
+    from conjugate.stages.profile import load_conjugate_points
     from conjugate.stages.conjugate_output import write_conjugate
 
     write_conjugate(rounded["precise"], tmp_path, seconds=0.0)

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from conjugate.geometry.curves import Arc, Line, Piece
+from conjugate.geometry.plane import tangent_at
 
 ANG_TOL = 1e-12   # rad: feet exactly on a piece end count as inside
 LEN_TOL = 1e-13   # mm
@@ -55,8 +56,6 @@ class Chain:
 
     @classmethod
     def from_pieces(cls, pieces: tuple[Piece, ...], free: str, kink_tol: float = 1e-9) -> "Chain":
-        from conjugate.profile.toothspace import tangent_at
-
         if free not in ("right", "left"):
             raise ValueError("free must be 'right' or 'left'")
         right = free == "right"

@@ -48,6 +48,16 @@ def short_arc(center, radius, p_from, p_to) -> Arc:
     return Arc((float(c[0]), float(c[1])), float(radius), a0, a1)
 
 
+def tangent_at(pc: Piece, end: int) -> np.ndarray:
+    """Unit tangent in the piece's running direction at its start (end=0) or end (end=1)."""
+    if isinstance(pc, Line):
+        d = np.subtract(pc.p1, pc.p0)
+        return d / np.linalg.norm(d)
+    th = pc.theta0 if end == 0 else pc.theta1
+    s = np.sign(pc.theta1 - pc.theta0)
+    return s * np.array([-math.sin(th), math.cos(th)])
+
+
 def reversed_piece(pc: Piece) -> Piece:
     """The same piece run the other way."""
     if isinstance(pc, Line):

@@ -212,7 +212,7 @@ def fit_flank(q: np.ndarray, mode: str = "clearance", x0: np.ndarray | None = No
     x0 : optional starting parameters (xT, yT, α, L, ρc, ρv)
     keep_out : optional (m, 2) points that take no part in the objective but must also keep
         deviation ≥ 0 in "clearance" mode (e.g. the trace of the FS tip corner, which bounds the
-        swept region beyond a zone's end; see conjugate.stages.profile.corner_trace); a list of
+        swept region beyond a zone's end; see conjugate.profile.build.corner_trace); a list of
         arrays is a list of separately ordered paths (see ``continuous``)
     continuous : in "clearance" mode, make the constraint hold on the curves through the points,
         not only at them: each constrained point must clear the chain by the margin of

@@ -24,9 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
-from conjugate.profile.arcfit import FlankFit
 from conjugate.geometry.curves import Arc, Line, Piece
-from conjugate.geometry.plane import fillet_between, reversed_piece, short_arc
+from conjugate.geometry.plane import fillet_between, reversed_piece, short_arc, tangent_at
+from conjugate.profile.arcfit import FlankFit
 
 PIECE_NAMES_RIGHT = ("bottom_fillet", "concave", "line", "convex", "tip_fillet", "tip")
 
@@ -37,16 +37,6 @@ def _wrap(a):
 
 def _ang(v) -> float:
     return math.atan2(v[1], v[0])
-
-
-def tangent_at(pc: Piece, end: int) -> np.ndarray:
-    """Unit tangent in the piece's running direction at its start (end=0) or end (end=1)."""
-    if isinstance(pc, Line):
-        d = np.subtract(pc.p1, pc.p0)
-        return d / np.linalg.norm(d)
-    th = pc.theta0 if end == 0 else pc.theta1
-    s = np.sign(pc.theta1 - pc.theta0)
-    return s * np.array([-math.sin(th), math.cos(th)])
 
 
 def _fillet(C_flank, rho, R, f, inside_space: bool, near) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -7,8 +7,8 @@ over the engagement sector, with the same numbers:
 
 - conjugate: :func:`conjugate.envelope.solver.solve` (the conjugate stage's solver; the seeding grids and the
   zone tolerance are settings, ``[optimise] n_flank / n_wg / zone_tol_deg``);
-- fit and tooth space: :func:`conjugate.stages.profile.fit_input` and
-  :func:`conjugate.stages.profile.build_profile`, the profile stage's (keep-out paths, the rounded tooth's
+- fit and tooth space: :func:`conjugate.profile.build.fit_input` and
+  :func:`conjugate.profile.build.build_profile`, the profile stage's (keep-out paths, the rounded tooth's
   continuous clearance, the ``lsq`` clearance shift, ``cs_profile.offset``);
 - backlash: :mod:`conjugate.backlash.sector` over the engagement sector only (statistics), and
   the continuous minimum over a quarter cycle φ1 ∈ [0°, 90°] (interference anywhere on the cycle,
@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 
 from conjugate.backlash.cycle import fs_tooth_pieces, statistics
 from conjugate.backlash.sector import SectorGap, engaged_backlash, quarter_check, two_space_pieces
-from conjugate.stages.profile import build_profile, fit_input
+from conjugate.profile.build import build_profile, fit_input
 from conjugate.geometry.dca import DCAFlank
 from conjugate.geometry.distance import Chain
 from conjugate.motion.tabulated import precise_kinematics

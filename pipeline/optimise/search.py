@@ -50,7 +50,7 @@ from casefile.load import read_case_file
 from casefile.output import code_version, library_versions, source_hash, write_json, write_text
 from casefile.schema import SEARCH_PARAMETERS, Optimise
 from pipeline.optimise.evaluate import EvalSettings, evaluate
-from pipeline.optimise.objective import FAILED, SEARCH_GAP_MARGIN_UM, constraints, score
+from pipeline.optimise.objective import SEARCH_GAP_MARGIN_UM, constraints, score
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -94,7 +94,7 @@ def bench_backlash(case_path: str) -> dict:
     """Profile and backlash stages per design: the arc fit and tooth space, and the full-cycle
     backlash computation (seconds)."""
     from conjugate.stages.backlash import precise_zones, run_design
-    from conjugate.stages.profile import build_profile, fit_input
+    from conjugate.profile.build import build_profile, fit_input
     from conjugate.envelope.solver import solve
 
     case = load_case(case_path)
@@ -119,7 +119,7 @@ def _tooth_space(case, method: str):
     try:
         return load_tooth_space(path, case, method), str(path)
     except (FileNotFoundError, ValueError):
-        from conjugate.stages.profile import build_profile, fit_input
+        from conjugate.profile.build import build_profile, fit_input
         from conjugate.envelope.solver import solve
 
         return build_profile(case, method, *fit_input(solve(case, method)))[1], "computed in-process"
