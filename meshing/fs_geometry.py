@@ -33,9 +33,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from casefile import Case, CaseError
-from conjugate.curves import Arc, Line
-from conjugate.dca import DCAFlank
-from conjugate.plane import circle_intersections, fillet_between, reversed_piece
+from conjugate.geometry.curves import Arc, Line
+from conjugate.geometry.dca import DCAFlank
+from conjugate.geometry.manufacture import ToothBlank
+from conjugate.geometry.plane import circle_intersections, fillet_between, nearest_by_angle, reversed_piece
 
 from .chain import Labelled, arc_between, mirror_piece, polar_angle, rotate_piece, signed_area
 
@@ -119,13 +120,6 @@ class FSTooth:
         return outer - math.pi * self.r_bore**2
 
 
-def _pick(points: np.ndarray, center, target_angle: float) -> np.ndarray:
-    """The intersection point whose angle on the circle about ``center`` is nearest ``target_angle``."""
-    ang = np.arctan2(points[:, 1] - center[1], points[:, 0] - center[0])
-    d = np.abs((ang - target_angle + np.pi) % (2 * np.pi) - np.pi)
-    return points[int(np.argmin(d))]
-
-
 def _angle_on(center, p) -> float:
     return math.atan2(p[1] - center[1], p[0] - center[0])
 
@@ -145,7 +139,7 @@ def fs_tooth(case: Case, source: str = "") -> FSTooth:
     pts = circle_intersections((0.0, 0.0), r_tip, ca, fl.rho_a)
     if len(pts) == 0:
         raise CaseError("dca.rho_a", fl.rho_a, "the convex arc does not reach the tip circle", source)
-    T = _pick(pts, ca, fl.theta_tip)
+    T = nearest_by_angle(pts, ca, fl.theta_tip)
     th_T = _angle_on(ca, T)
     if not (fl.delta < th_T <= fl.theta_tip + 1e-12):
         raise CaseError("dca.ha", case.dca.ha, "the tip circle must meet the convex arc above its "
@@ -169,13 +163,13 @@ def fs_tooth(case: Case, source: str = "") -> FSTooth:
     corner = circle_intersections((0.0, 0.0), r_root, cf, fl.rho_f)
     if len(corner) == 0:
         raise CaseError("dca.rho_f", fl.rho_f, "the concave arc does not reach the root circle", source)
-    C0 = _pick(corner, cf, math.pi + fl.theta_root)
+    C0 = nearest_by_angle(corner, cf, math.pi + fl.theta_root)
     psi_root = _angle_on(cf, C0) % (2 * math.pi)
     cands = circle_intersections((0.0, 0.0), r_root + rf, cf, fl.rho_f - rf)
     if len(cands) == 0:
         raise CaseError("dca.root_fillet", rf, "the root fillet does not fit between the concave arc "
                         "and the root circle (no tangent circle of that radius)", source)
-    c = _pick(cands, cf, psi_root)
+    c = nearest_by_angle(cands, cf, psi_root)
     psi_t = _angle_on(cf, c) % (2 * math.pi)
     if not (psi_F < psi_t < psi_root):
         raise CaseError("dca.root_fillet", rf, "the root fillet does not fit: its tangent point on the "
@@ -193,7 +187,7 @@ def fs_tooth(case: Case, source: str = "") -> FSTooth:
         raise CaseError("dca.root_fillet", rf, "the root fillet does not fit: fillets of adjacent teeth "
                         f"overlap (this one reaches the root circle at {math.degrees(root_half):.4f}°, "
                         f"beyond half the pitch {math.degrees(half_pitch):.4f}°); the largest root "
-                        f"fillet that fits this tooth is {_floor4(max_root_fillet(case))} mm", source)
+                        f"fillet that fits this tooth is {_floor4(ToothBlank.from_case(case).max_fillet_axis())} mm", source)
     return FSTooth(zf=zf, r_m=r_m, r_bore=r_bore, r_root=r_root, r_tip=r_tip, fillet=rf, convex=convex,
                    line=line, concave=concave, root_fillet=fillet, tip_half_angle=tip_half,
                    root_half_angle=root_half, tip_round=round_arc)
@@ -231,19 +225,3 @@ def _tip_round(ca: np.ndarray, fl: DCAFlank, r_tip: float, rt: float, T: np.ndar
 def _floor4(x: float) -> str:
     """x (mm) rounded down to 4 decimals, as text: a suggested largest value is accepted itself."""
     return f"{math.floor(x * 1e4) / 1e4:.4f}"
-
-
-def max_root_fillet(case: Case) -> float:
-    """Largest root fillet radius (mm) that fits: tangent to the concave arc, the root circle and
-    the tooth-space axis (where the fillets of two adjacent teeth would meet)."""
-    from scipy.optimize import brentq
-
-    fl = DCAFlank.from_case(case)
-    r_root = case.r_m + fl.y_root
-    cf = fl.Cf + np.array([0.0, case.r_m])
-    a = math.pi / case.gear.zf
-    e = np.array([math.sin(a), math.cos(a)])
-    f = lambda r: float(np.linalg.norm((r_root + r) * e - cf)) - (fl.rho_f - r)  # noqa: E731
-    if f(0.0) >= 0:
-        return 0.0
-    return brentq(f, 0.0, fl.rho_f, xtol=1e-12)

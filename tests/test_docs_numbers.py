@@ -1,4 +1,4 @@
-"""The generated numbers of README.md and docs/ (``make docs-numbers``, pipeline/docs_numbers.py).
+"""The generated numbers of README.md and docs/ (``make docs-numbers``, pipeline/report/docs_numbers.py).
 
 The blocks computed from the cheap stages (conjugate, profile, backlash of dca160 and dca_mfg, the
 conjugate of dca160's sharp tooth: ≈ 20 s) are recomputed here and must equal the committed docs;
@@ -9,7 +9,7 @@ import shutil
 
 import pytest
 
-from pipeline import docs_numbers as dn
+from pipeline.report import docs_numbers as dn
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +31,7 @@ def test_the_cheap_blocks_agree_with_the_regression_golden_file(inputs):
     (written by `make regress-update`, compared by the regression test at 1e-6 relative; its coarse
     case changes the mesh and the backlash step, not the conjugate or the fit) appear, rounded as the
     README prints them, in the generated geometry block."""
-    from pipeline.regress import GOLDEN
+    from pipeline.qa.regress import GOLDEN
 
     golden = json.loads(GOLDEN.read_text())["designs"]
     block = "\n".join(dn.block_dca160_geometry(inputs))

@@ -1,12 +1,11 @@
-"""The stage graph (pipeline/stages.py) and the Makefile rules generated from it."""
+"""The stage graph (pipeline/run/stages.py) and the Makefile rules generated from it."""
 import shutil
 import subprocess
 from pathlib import Path
 
 import pytest
 
-from pipeline import stages
-
+from pipeline.run import stages
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -19,7 +18,7 @@ def test_each_stage_depends_on_what_its_command_imports():
     assert not any(f.startswith("meshing/") for f in fea)
     assert any(f.startswith("meshing/") for f in stages.sources("meshing"))
     conj = stages.sources("conjugate")
-    assert "conjugate/solver.py" in conj and "casefile/load.py" in conj
+    assert "conjugate/envelope/solver.py" in conj and "casefile/load.py" in conj
     assert not any(f.startswith(("meshing/", "fem/")) for f in conj)
     for st in stages.STAGES:
         entry = st.module.replace(".", "/")
@@ -43,14 +42,14 @@ def test_make_dry_run_runs_the_stages_in_order(tmp_path):
     assert p.returncode == 0, p.stderr
     order = [line.split(" -m ")[1].split()[0] for line in p.stdout.splitlines()
              if " -m " in line and "--out results" in line]
-    assert order == ["conjugate", "conjugate.cs_profile", "conjugate.backlash_stage", "meshing", "fem",
-                     "pipeline.compare", "pipeline.summary"], p.stdout
+    assert order == ["conjugate", "conjugate.stages.profile", "conjugate.stages.backlash", "meshing", "fem",
+                     "pipeline.report.compare", "pipeline.report.summary"], p.stdout
 
 
 @pytest.mark.skipif(shutil.which("make") is None, reason="no make")
 def test_the_generated_stage_rules_are_current():
-    """What pipeline/stages.py's docstring and the rules' header promise: the Makefile's .stages.mk
-    is what ``python -m pipeline.stages makefile`` prints now (make regenerates it before reading
+    """What pipeline/run/stages.py's docstring and the rules' header promise: the Makefile's .stages.mk
+    is what ``python -m pipeline.run.stages makefile`` prints now (make regenerates it before reading
     it), and its own prerequisites cover every source file of every stage, so that editing any of
     them (a new subpackage included) regenerates the rules."""
     import fnmatch
@@ -63,16 +62,16 @@ def test_the_generated_stage_rules_are_current():
     (deps,) = re.findall(r"^\$\(STAGES_MK\): \$\(wildcard ([^)]*)\)", mk, re.M)
     patterns = deps.split()
     every = {f for st in (*stages.STAGES, stages.COMPARE) for f in stages.sources(st.module)}
-    every |= set(stages.sources("pipeline.stages"))
+    every |= set(stages.sources("pipeline.run.stages"))
     uncovered = sorted(f for f in every if not any(fnmatch.fnmatch(f, pat) and f.count("/") == pat.count("/")
                                                    for pat in patterns))
     assert not uncovered, f"sources the .stages.mk rule does not depend on: {uncovered}"
 
 
 def test_case_geometry_does_not_import_the_case_loader():
-    """The loader checks a case with the tooth and cam geometry (conjugate.dca, .manufacture,
+    """The loader checks a case with the tooth and cam geometry (conjugate.geometry.dca, .manufacture,
     .neutral); those modules import nothing of casefile, so the dependency runs one way."""
-    for m in ("conjugate.dca", "conjugate.manufacture", "conjugate.neutral", "conjugate.plane"):
+    for m in ("conjugate.geometry.dca", "conjugate.geometry.manufacture", "conjugate.geometry.neutral", "conjugate.geometry.plane"):
         assert not any(f.startswith("casefile/") for f in stages.sources(m)), m
 
 
@@ -80,8 +79,8 @@ def test_imports_flow_one_way():
     """Data flow case → conjugate → meshing → fem → pipeline: no module imports a later package,
     except the case checks, which use the tooth and cam geometry (imports no casefile module, above)."""
     order = {p: i for i, p in enumerate(stages.PACKAGES)}
-    allowed = {("casefile", "conjugate.dca"), ("casefile", "conjugate.manufacture"),
-               ("casefile", "conjugate.neutral")}
+    allowed = {("casefile", "conjugate.geometry.dca"), ("casefile", "conjugate.geometry.manufacture"),
+               ("casefile", "conjugate.geometry.neutral")}
     upward = []
     for f in sorted(ROOT.glob("*/*.py")):
         pkg = f.parts[-2]
@@ -185,7 +184,7 @@ def test_make_runs_a_case_file_kept_anywhere(tmp_path):
     assert p.returncode == 0, p.stderr
     assert f"-m conjugate {gear} --out results" in p.stdout
     assert "touch results/elsewhere_gear/conjugate.stamp" in p.stdout
-    assert f"-m pipeline.summary {gear} --out results" in p.stdout
+    assert f"-m pipeline.report.summary {gear} --out results" in p.stdout
     p = subprocess.run(["make", "-n", "-C", str(ROOT), f"case={tmp_path}/none.toml"], capture_output=True,
                        text=True, timeout=120)
     assert p.returncode != 0 and f"case file '{tmp_path}/none.toml': does not exist" in p.stderr, p.stderr
