@@ -478,7 +478,7 @@ class GearFEA:
         written by the mesh stage to ``teeth.json`` (``fs.tip_points_s1_mm``), turned to each tooth."""
         import json
 
-        from conjugate.plane import rot
+        from conjugate.geometry.plane import rot
 
         case = self.case
         zf = case.gear.zf

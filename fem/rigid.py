@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from conjugate.neutral import Ellipse, NeutralCurve
+from conjugate.geometry.neutral import Ellipse, NeutralCurve
 
 
 @dataclass(frozen=True)
@@ -33,7 +33,7 @@ class CamContour:
 
     ``curve`` None: the ellipse (a on +Y, b on X) — signed distance from the analytic curve with the
     foot point on the ellipse by Newton in the parametric angle τ, P(τ) = (b sin τ, a cos τ).
-    ``curve`` a :mod:`conjugate.neutral` curve (any shape; a, b then hold its major and minor radii):
+    ``curve`` a :mod:`conjugate.geometry.neutral` curve (any shape; a, b then hold its major and minor radii):
     the foot point by safeguarded Newton in the polar angle φ of P(φ) = ρ(φ)(sin φ, cos φ) — kept in
     a bracket by bisection, so it also converges across the curvature jump of a four-arc cam.
     Either way g = (x − P)·n + offset, exact while |g − offset| stays below the smallest radius of

@@ -347,7 +347,7 @@ def fea_summary(case, model, materials: dict, u: np.ndarray, facet_xy: np.ndarra
     stress_q : (3, ne, nq) stresses at the quadrature points if computed already (the nonlinear
         model's Cauchy stresses); default: the linear stresses of u
     """
-    from conjugate.dca import DCAFlank
+    from conjugate.geometry.dca import DCAFlank
 
     from .elasticity import stress_at_quadrature
     from .hertz import e_star_plane_stress
