@@ -112,7 +112,7 @@ def upward(root: Path) -> list[str]:
 
 
 # inside conjugate: each subpackage may import the ones before it (conjugate/zoom.py, a numerical helper,
-# with geometry); the stages, the package's __main__ and the names kept for fem/ come last
+# with geometry); the stages and the package's __main__ come last
 CONJUGATE_LAYERS = ("geometry", "motion", "envelope", "profile", "backlash", "stages")
 
 
@@ -183,7 +183,7 @@ def test_the_checks_can_fail(tmp_path):
 
 
 MAX_LINES = 80
-SIZE_PACKAGES = ("casefile", "conjugate", "meshing", "pipeline")   # fem/: its layout goes with its own issue
+SIZE_PACKAGES = ("casefile", "conjugate", "meshing", "fem", "pipeline")
 REASON = "longer than 80 lines:"     # how a docstring states why its function is long
 
 
