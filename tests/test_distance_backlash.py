@@ -8,7 +8,7 @@ from shapely.geometry import LineString
 
 from casefile import load_case
 from conjugate.profile.arcfit import fit_flank
-from conjugate.backlash.cycle import (arc_length, backlash_map, engaged_mask, fs_tooth_pieces, phi1_of_undeformed,
+from conjugate.backlash.cycle import (arc_length, backlash_map, engaged_mask, fs_tooth_pieces,
                                 statistics, tooth_poses)
 from conjugate.geometry.curves import Line, sample_chain
 from conjugate.geometry.dca import DCAFlank
@@ -87,7 +87,7 @@ def test_placement_reproduces_single_tooth_and_is_periodic():
         assert np.allclose(a.beta, b.beta, atol=1e-12) and np.allclose(a.p, b.p, atol=1e-11)
     # arc length beyond ±90° and its inverse
     phi1 = np.radians(np.linspace(-400, 400, 81))
-    assert np.allclose(phi1_of_undeformed(ELL, arc_length(ELL, phi1) / ELL.r_m), phi1, atol=1e-13)
+    assert np.allclose(ELL.phi_of_arc_length(arc_length(ELL, phi1)), phi1, atol=1e-13)
 
 
 def test_exact_conjugate_polyline_gives_zero_backlash(precise):

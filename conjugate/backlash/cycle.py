@@ -53,23 +53,6 @@ def arc_length(ell: Ellipse, phi1: np.ndarray) -> np.ndarray:
     return ell.arc_length(phi1 - n * np.pi) + n * (0.5 * ell.perimeter())
 
 
-def phi1_of_undeformed(ell: Ellipse, phi: np.ndarray, tol: float = 1e-14) -> np.ndarray:
-    """φ1 with s(φ1) = r_m·φ, vectorised Newton (ds/dφ1 = sqrt(r² + ṙ²)), to |Δφ1| < tol."""
-    phi = np.asarray(phi, dtype=float)
-    n = np.round(phi / np.pi)
-    target = (phi - n * np.pi) * ell.r_m
-    x = phi - n * np.pi
-    for _ in range(60):
-        r, rd = ell.radius(x, 1)
-        dx = (ell.arc_length(x) - target) / np.hypot(r, rd)
-        x = x - dx
-        if np.max(np.abs(dx), initial=0.0) < tol:
-            break
-    else:
-        raise RuntimeError(f"phi1_of_undeformed did not converge (last step {np.max(np.abs(dx)):.3g})")
-    return x + n * np.pi
-
-
 @dataclass(frozen=True)
 class Poses:
     """Tooth poses for a grid of (tooth k, WG angle φ2): φ1 (rad, WG frame) and the pose
@@ -88,7 +71,7 @@ def tooth_poses(ell: Ellipse, zf: int, zc: int, k: np.ndarray, phi2: np.ndarray)
     CS tooth space k (see the module docstring)."""
     k, phi2 = np.broadcast_arrays(np.asarray(k), np.asarray(phi2, dtype=float))
     phi = (zc / zf) * phi2 + 2 * np.pi * k / zf
-    phi1 = phi1_of_undeformed(ell, phi)
+    phi1 = ell.phi_of_arc_length(ell.r_m * phi)      # s(φ1) = r_m·φ
     r, rd = ell.radius(phi1, 1)
     gamma0 = phi1 - phi2                               # polar angle of O1 in S2
     space = np.round(gamma0 * zc / (2 * np.pi)).astype(int)

@@ -31,7 +31,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from conjugate.backlash.cycle import phi1_of_undeformed
 from conjugate.geometry.curves import Arc, Line
 from conjugate.geometry.distance import Chain, chain_gap
 from conjugate.motion.kinematics import Kinematics
@@ -92,7 +91,7 @@ def engaged_phi1(kin: Kinematics, zones_phi1_deg, spacing_deg: float) -> np.ndar
         f_lo, f_hi = (float(ell.arc_length(np.radians(v)) / ell.r_m) for v in (lo, hi))
         i = np.arange(math.floor(math.degrees(f_lo) / spacing_deg) - 1,
                       math.ceil(math.degrees(f_hi) / spacing_deg) + 2)
-        phi1 = phi1_of_undeformed(ell, np.radians(i * spacing_deg))
+        phi1 = ell.phi_of_arc_length(ell.r_m * np.radians(i * spacing_deg))
         d = np.degrees(phi1)
         out.append(phi1[(d >= lo) & (d <= hi)])
     return np.unique(np.concatenate(out)) if out else np.zeros(0)
