@@ -402,19 +402,14 @@ def check_geometry(case: Case, source: str = "") -> None:
 
 def _max_tip_round(case: Case) -> float:
     """The largest tip round (mm) that fits the tooth (tangent to the convex arc above A and to the tip
-    circle, a tip flat left), by bisection on the construction of ``conjugate.geometry.manufacture``."""
+    circle, a tip flat left), by bisection on the rules of ``conjugate.geometry.dca``
+    (``DCAFlank.tip_round_violation``)."""
     from conjugate.geometry.dca import DCAFlank
-    from conjugate.geometry.manufacture import ToothBlank
 
     sharp = DCAFlank.from_case(dataclasses.replace(case, dca=dataclasses.replace(case.dca, tip_round=0.0)))
-    tb = ToothBlank(sharp, case.r_m, case.gear.zf)
 
     def fits(rt: float) -> bool:
-        try:
-            *_, flat, above_a = tb.tip_round(rt)
-        except ValueError:
-            return False
-        return flat > 0 and above_a > 0 and math.isfinite(flat) and math.isfinite(above_a)
+        return sharp.tip_round_violation(rt) is None
 
     lo, hi = 0.0, sharp.rho_a
     if not fits(hi * 1e-9):
@@ -518,44 +513,15 @@ def check_cam(case: Case, source: str = "") -> None:
 
 
 def check_blank(case: Case, source: str = "") -> None:
-    """The FS root fillet and tip round fit the tooth (the rules ``meshing.fs_geometry`` builds by).
+    """The FS root fillet and tip round fit the tooth: the rules of the manufactured tooth's edges,
+    ``conjugate.geometry.dca.DCAFlank.edge_violation`` (the ones ``meshing.fs_geometry`` builds by),
+    on the case's tooth (the tip corner on the tip circle, the round, the fillet and the root land)."""
+    from conjugate.geometry.dca import DCAFlank  # the tooth geometry (imports no casefile module)
 
-    Root fillet: smaller than ρf, tangent to the concave arc between F and the root circle, and
-    clear of the next tooth's fillet (root land > 0). Tip round (if > 0): smaller than ρa,
-    tangent to the convex arc above A and to the tip circle, leaving a tip flat between the two.
-    """
-    from conjugate.geometry.manufacture import ToothBlank  # the tooth geometry (imports no casefile module)
-
-    tb = ToothBlank.from_case(case)
-    fl, rf, rt = tb.flank, case.dca.root_fillet, case.dca.tip_round
-    if rf >= fl.rho_f:
-        raise CaseError("dca.root_fillet", rf, "the root fillet must be smaller than the concave arc radius "
-                        f"dca.rho_f = {_len(case, fl.rho_f)}" + _dca_remedy(case, "dca.root_fillet", ""), source)
-    try:
-        land = tb.root_land(rf)
-    except ValueError:
-        land = None
-    if land is None or land <= 0:
-        raise CaseError("dca.root_fillet", rf, "the root fillet does not fit between the concave arc, the root "
-                        "circle and the next tooth's fillet" + _dca_remedy(case, "dca.root_fillet", ""), source)
-    if rt <= 0:
-        return
-    fix = _dca_remedy(case, "dca.tip_round", "")
-    if rt >= fl.rho_a:
-        raise CaseError("dca.tip_round", rt, "the tip round must be smaller than the convex arc radius "
-                        f"dca.rho_a = {_len(case, fl.rho_a)}" + fix, source)
-    try:
-        *_, flat, above_a = tb.tip_round(rt)
-    except ValueError:
-        raise CaseError("dca.tip_round", rt, "no circle of this radius is tangent to both the convex arc and "
-                        "the tip circle" + fix, source) from None
-    if not above_a > 0:
-        raise CaseError("dca.tip_round", rt, "the tip round does not fit on the convex arc: it must end above "
-                        f"the tangent point A (it ends {-above_a * 1e3:.1f} µm of arc below A)" + fix, source)
-    if not flat > 0:
-        raise CaseError("dca.tip_round", rt, "the tip rounds of the two flanks overlap: the tip circle must keep "
-                        f"a flat between them (tip thickness of the sharp tooth {_len(case, tb.tip_thickness())})"
-                        + fix, source)
+    bad = DCAFlank.from_case(case).edge_violation(case.dca.tip_round, case.dca.root_fillet)
+    if bad:
+        key, value, rule = bad
+        raise CaseError(key, value, rule + _dca_remedy(case, key, rule), source)
 
 
 def check_cs_outer(case: Case, source: str = "") -> None:

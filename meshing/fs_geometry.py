@@ -23,7 +23,8 @@ Construction of tooth 0 (right half; the left half is its mirror x → −x):
   T_f and T_r are its tangent points;
 - root: the arc of the root circle from T_r of tooth k to T_r' of tooth k + 1.
 
-Every geometric rule is checked with a :class:`casefile.CaseError` naming the key.
+Every geometric rule (``DCAFlank.violation``, ``DCAFlank.edge_violation``) is checked with a
+:class:`casefile.CaseError` naming the key.
 """
 from __future__ import annotations
 
@@ -125,11 +126,19 @@ def _angle_on(center, p) -> float:
 
 
 def fs_tooth(case: Case, source: str = "") -> FSTooth:
-    """Build and check tooth 0 of the FS ring (global frame, mm)."""
+    """Build and check tooth 0 of the FS ring (global frame, mm); its rules are
+    ``DCAFlank.violation`` and ``DCAFlank.edge_violation`` (:mod:`conjugate.geometry.dca`)."""
     fl = DCAFlank.from_case(case)
     g = case.gear
     r_m, zf = case.r_m, g.zf
     rf = case.dca.root_fillet
+    bad = fl.violation() or fl.edge_violation(case.dca.tip_round, rf)
+    if bad:
+        key, value, rule = bad
+        if key == "dca.root_fillet" and "adjacent" in rule:
+            rule += (f"; the largest root fillet that fits this tooth is "
+                     f"{_floor4(ToothBlank.from_case(case).max_fillet_axis())} mm")
+        raise CaseError(key, value, rule, source)
     r_tip, r_root, r_bore = r_m + fl.y_tip, r_m + fl.y_root, r_m - g.t / 2.0
     sh = np.array([0.0, r_m])
     ca, cf = fl.Ca + sh, fl.Cf + sh
@@ -137,89 +146,43 @@ def fs_tooth(case: Case, source: str = "") -> FSTooth:
 
     # --- tip corner T: convex circle ∩ tip circle, the solution nearest the S1 tip corner
     pts = circle_intersections((0.0, 0.0), r_tip, ca, fl.rho_a)
-    if len(pts) == 0:
-        raise CaseError("dca.rho_a", fl.rho_a, "the convex arc does not reach the tip circle", source)
     T = nearest_by_angle(pts, ca, fl.theta_tip)
     th_T = _angle_on(ca, T)
-    if not (fl.delta < th_T <= fl.theta_tip + 1e-12):
-        raise CaseError("dca.ha", case.dca.ha, "the tip circle must meet the convex arc above its "
-                        f"tangent point A (corner at normal angle {math.degrees(th_T):.3f}°, "
-                        f"A at {math.degrees(fl.delta):.3f}°)", source)
     tip_half = float(polar_angle(T))
-    if tip_half <= 0:
-        raise CaseError("dca.sp", case.dca.sp, "the tooth must have positive thickness on the tip "
-                        f"circle (half-angle {math.degrees(tip_half):.4f}°)", source)
     rt, round_arc = case.dca.tip_round, None
     if rt > 0:
-        th_T, tip_half, round_arc = _tip_round(ca, fl, r_tip, rt, T, source)
+        th_T, tip_half, round_arc = _tip_round(ca, fl, r_tip, rt, T)
     convex = Arc((float(ca[0]), float(ca[1])), fl.rho_a, th_T, fl.delta)
     line = Line(tuple(A), tuple(F))
 
     # --- root fillet: centre on circle(0, R_r + rf) ∩ circle(Cf, ρf − rf)
-    if rf >= fl.rho_f:
-        raise CaseError("dca.root_fillet", rf, f"the root fillet does not fit: its radius must be "
-                        f"smaller than the concave arc radius rho_f = {fl.rho_f} mm", source)
     psi_F = math.pi + fl.delta                       # angle of F on the concave circle
     corner = circle_intersections((0.0, 0.0), r_root, cf, fl.rho_f)
-    if len(corner) == 0:
-        raise CaseError("dca.rho_f", fl.rho_f, "the concave arc does not reach the root circle", source)
     C0 = nearest_by_angle(corner, cf, math.pi + fl.theta_root)
     psi_root = _angle_on(cf, C0) % (2 * math.pi)
     cands = circle_intersections((0.0, 0.0), r_root + rf, cf, fl.rho_f - rf)
-    if len(cands) == 0:
-        raise CaseError("dca.root_fillet", rf, "the root fillet does not fit between the concave arc "
-                        "and the root circle (no tangent circle of that radius)", source)
     c = nearest_by_angle(cands, cf, psi_root)
     psi_t = _angle_on(cf, c) % (2 * math.pi)
-    if not (psi_F < psi_t < psi_root):
-        raise CaseError("dca.root_fillet", rf, "the root fillet does not fit: its tangent point on the "
-                        f"concave arc (normal angle {math.degrees(psi_t - math.pi):.3f}°) must lie between "
-                        f"F ({fl.delta * 180 / math.pi:.3f}°) and the root circle "
-                        f"({math.degrees(psi_root - math.pi):.3f}°)", source)
     Tf = cf + fl.rho_f * (c - cf) / np.linalg.norm(c - cf)
     Tr = c * r_root / np.linalg.norm(c)
     concave = Arc((float(cf[0]), float(cf[1])), fl.rho_f, psi_F, psi_t)
     # the fillet turns the opposite way to the concave arc (it is internally tangent): from Tf to Tr
     fillet = arc_between(c, rf, Tf, Tr)
     root_half = float(polar_angle(Tr))
-    half_pitch = math.pi / zf
-    if root_half >= half_pitch * (1 - 1e-6):
-        raise CaseError("dca.root_fillet", rf, "the root fillet does not fit: fillets of adjacent teeth "
-                        f"overlap (this one reaches the root circle at {math.degrees(root_half):.4f}°, "
-                        f"beyond half the pitch {math.degrees(half_pitch):.4f}°); the largest root "
-                        f"fillet that fits this tooth is {_floor4(ToothBlank.from_case(case).max_fillet_axis())} mm", source)
     return FSTooth(zf=zf, r_m=r_m, r_bore=r_bore, r_root=r_root, r_tip=r_tip, fillet=rf, convex=convex,
                    line=line, concave=concave, root_fillet=fillet, tip_half_angle=tip_half,
                    root_half_angle=root_half, tip_round=round_arc)
 
 
-def _tip_round(ca: np.ndarray, fl: DCAFlank, r_tip: float, rt: float, T: np.ndarray,
-               source: str) -> tuple[float, float, Arc]:
+def _tip_round(ca: np.ndarray, fl: DCAFlank, r_tip: float, rt: float, T: np.ndarray) -> tuple[float, float, Arc]:
     """The right tip round of radius ``rt`` (mm) replacing the corner T (global frame).
 
     Returns the normal angle of its tangent point T_a on the convex circle (rad, the new start
     of the convex arc), the polar angle of its tangent point T_t on the tip circle (rad, the new
     tip half-angle) and the round itself, T_t → T_a.
     """
-    key = "dca.tip_round"
-    if rt >= fl.rho_a:
-        raise CaseError(key, rt, f"the tip round must be smaller than the convex arc radius rho_a = {fl.rho_a} mm",
-                        source)
-    sol = fillet_between(ca, fl.rho_a, -1, (0.0, 0.0), r_tip, -1, rt, near=T)
-    if sol is None:
-        raise CaseError(key, rt, "no circle of this radius is tangent to both the convex arc and the tip circle",
-                        source)
-    c, Ta, Tt = sol
-    th_a = _angle_on(ca, Ta)
-    if not (fl.delta < th_a < _angle_on(ca, T)):
-        raise CaseError(key, rt, "the tip round does not fit on the convex arc: its tangent point (normal angle "
-                        f"{math.degrees(th_a):.3f}°) must lie above A ({math.degrees(fl.delta):.3f}°); the largest "
-                        "round is about where it reaches A", source)
-    tip_half = float(polar_angle(Tt))
-    if tip_half <= 0:
-        raise CaseError(key, rt, "the tip rounds of the two flanks overlap: the tip circle keeps no flat "
-                        f"(tangent point at polar angle {math.degrees(tip_half):.4f}°)", source)
-    return th_a, tip_half, arc_between(c, rt, Tt, Ta)
+    c, Ta, Tt = fillet_between(ca, fl.rho_a, -1, (0.0, 0.0), r_tip, -1, rt, near=T)
+    return _angle_on(ca, Ta), float(polar_angle(Tt)), arc_between(c, rt, Tt, Ta)
 
 
 def _floor4(x: float) -> str:

@@ -187,6 +187,24 @@ def test_root_fillet_that_does_not_fit_is_caught(case):
         fs_tooth(_with("dca", root_fillet=0.7))
 
 
+@pytest.mark.parametrize("key,scale", [("tip_round", 0.5), ("tip_round", 0.8), ("root_fillet", 1.001),
+                                       ("root_fillet", 0.7)])
+def test_loader_and_mesher_refuse_alike(case, key, scale):
+    """One rule set for the tooth's edges: a round or fillet the loader refuses (case file), the mesher
+    refuses too (case built in code, past the loader), with the same key and rule. The fillet's scale
+    is of the largest fillet tangent to the tooth-space axis (ToothBlank.max_fillet_axis, found by a
+    bisection on that tangency, not by the rule); the others are mm."""
+    import dataclasses
+
+    value = scale * ToothBlank.from_case(case).max_fillet_axis() if scale > 1 else scale
+    with pytest.raises(CaseError) as by_loader:
+        _with("dca", **{key: value})
+    with pytest.raises(CaseError) as by_mesher:
+        fs_tooth(dataclasses.replace(case, dca=dataclasses.replace(case.dca, **{key: value})))
+    assert by_loader.value.key == by_mesher.value.key == "dca." + key
+    assert by_loader.value.rule.split("; ")[0] == by_mesher.value.rule.split("; ")[0]
+
+
 def test_overlapping_teeth_are_caught():
     with pytest.raises(CaseError, match="dca.sp"):
         _with("dca", sp=0.75)

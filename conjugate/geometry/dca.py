@@ -170,6 +170,146 @@ class DCAFlank:
                     f"{2 * x_root:.4f} mm >= pitch there {gap:.4f} mm")
         return None
 
+    # ------------------------------------------------------------ the blank: tip and root circles, round, fillet
+    # The gear centre is O = (0, −r_m), the tip circle R_t = r_m + y_tip and the root circle
+    # R_r = r_m + y_root about O (the FS ring that is meshed). These constructions are the only ones of
+    # the tooth's tip corner, tip round and root fillet: RoundedDCAFlank, conjugate.geometry.manufacture,
+    # casefile's checks and meshing.fs_geometry use them.
+    @cached_property
+    def O(self) -> np.ndarray:
+        return np.array([0.0, -self.y_neutral_radius])
+
+    @cached_property
+    def R_tip(self) -> float:
+        return self.y_neutral_radius + self.y_tip
+
+    @cached_property
+    def R_root(self) -> float:
+        return self.y_neutral_radius + self.y_root
+
+    def tip_corner(self) -> np.ndarray:
+        """The right tip corner T of the sharp tooth: the convex arc meets the tip circle (S1, mm);
+        ValueError if they do not meet."""
+        return _meet(self.O, self.R_tip, self.Ca, self.rho_a, self.Ca, self.theta_tip)
+
+    def tip_round_at(self, rt: float):
+        """The right tip round of radius ``rt`` (mm), tangent internally to the convex arc (centre at
+        ρa − rt from Ca) and to the tip circle (at R_t − rt from O): (centre, normal angle of its
+        tangent point T_a on the convex arc, polar angle from +X of T_t about O, normal angle of the
+        corner T) (rad). ``rt`` = 0 gives the corner itself. ValueError if no such circle exists."""
+        ca = self.Ca
+        corner = self.tip_corner()
+        a_corner = math.atan2(corner[1] - ca[1], corner[0] - ca[0])
+        c = _meet(self.O, self.R_tip - rt, ca, self.rho_a - rt, ca, a_corner)
+        th_a = math.atan2(c[1] - ca[1], c[0] - ca[0])
+        th_t = math.atan2(c[1] - self.O[1], c[0] - self.O[0])
+        return c, th_a, th_t, a_corner
+
+    def root_corner(self) -> np.ndarray:
+        """The right root corner of the sharp tooth: the concave arc meets the root circle (S1, mm);
+        ValueError if they do not meet."""
+        return _meet(self.O, self.R_root, self.Cf, self.rho_f, self.Cf, math.pi + self.theta_root)
+
+    def root_corner_angle(self) -> float:
+        """Angle ψ_root about Cf (in [0, 2π)) of :meth:`root_corner` (rad)."""
+        cf, corner = self.Cf, self.root_corner()
+        return math.atan2(corner[1] - cf[1], corner[0] - cf[0]) % (2 * math.pi)
+
+    def root_fillet_at(self, rf: float):
+        """The right root fillet of radius ``rf`` (mm), tangent internally to the concave arc (centre
+        at ρf − rf from Cf) and externally to the root circle (at R_r + rf from O): (centre, outward
+        normal angle of the concave arc at its tangent point T_f, polar angle from +X of T_r about O,
+        ψ_root of :meth:`root_corner_angle`) (rad). ValueError if no such circle exists."""
+        cf = self.Cf
+        psi_root = self.root_corner_angle()
+        c = _meet(self.O, self.R_root + rf, cf, self.rho_f - rf, cf, psi_root)
+        psi_t = math.atan2(c[1] - cf[1], c[0] - cf[0]) % (2 * math.pi)
+        th_f = psi_t - math.pi                       # the concave arc's outward normal at T_f
+        th_r = math.atan2(c[1] - self.O[1], c[0] - self.O[0])
+        return c, th_f, th_r, psi_root
+
+    def edge_violation(self, tip_round: float, root_fillet: float) -> tuple[str, float, str] | None:
+        """The rules of the manufactured tooth's edges, as (case key, its value, rule) or None: the
+        convex arc meets the tip circle above A with a positive tooth thickness there; the tip round
+        (``tip_round`` > 0) is smaller than ρa, exists, ends on the convex arc between A and the corner
+        and leaves a flat on the tip circle; the root fillet (``root_fillet`` > 0) is smaller than ρf,
+        exists, touches the concave arc between F and the root circle and stays clear of the next
+        tooth's fillet (its tangent point T_r within half the pitch: a root land > 0)."""
+        ca, deg = self.Ca, math.degrees
+        try:
+            T = self.tip_corner()
+        except ValueError:
+            return ("dca.rho_a", self.rho_a, "the convex arc does not reach the tip circle")
+        th_T = math.atan2(T[1] - ca[1], T[0] - ca[0])
+        # the tip circle lies below the tip line (touching it on the axis only): th_T <= θ_tip up to rounding
+        if not self.delta < th_T <= self.theta_tip + 1e-12:
+            return ("dca.ha", self.ha, "the tip circle must meet the convex arc above its tangent point A "
+                    f"(corner at normal angle {deg(th_T):.3f}°, A at {deg(self.delta):.3f}°)")
+        tip_half = math.atan2(T[0] - self.O[0], T[1] - self.O[1])
+        if not tip_half > 0:
+            return ("dca.sp", self.sp, "the tooth must have positive thickness on the tip circle "
+                    f"(half-angle {deg(tip_half):.4f}°)")
+        if tip_round > 0 and (bad := self.tip_round_violation(tip_round)) is not None:
+            return bad
+        if root_fillet > 0:
+            return self.root_fillet_violation(root_fillet)
+        return None
+
+    def tip_round_violation(self, rt: float) -> tuple[str, float, str] | None:
+        """The tip round's rules (see :meth:`edge_violation`), for ``rt`` > 0."""
+        deg = math.degrees
+        if not rt < self.rho_a:
+            return ("dca.tip_round", rt, "the tip round must be smaller than the convex arc radius "
+                    f"rho_a = {self.rho_a} mm")
+        try:
+            _, th_a, th_t, a_corner = self.tip_round_at(rt)
+        except ValueError:
+            return ("dca.tip_round", rt, "no circle of this radius is tangent to both the convex arc and "
+                    "the tip circle")
+        if not self.delta < th_a < a_corner:
+            return ("dca.tip_round", rt, "the tip round does not fit on the convex arc: its tangent point "
+                    f"(normal angle {deg(th_a):.3f}°) must lie above A ({deg(self.delta):.3f}°)")
+        if not th_t < math.pi / 2:
+            return ("dca.tip_round", rt, "the tip rounds of the two flanks overlap: the tip circle keeps no "
+                    f"flat (tangent point at polar angle {deg(math.pi / 2 - th_t):.4f}°)")
+        return None
+
+    def root_fillet_violation(self, rf: float, adjacent: bool = True) -> tuple[str, float, str] | None:
+        """The root fillet's rules (see :meth:`edge_violation`), for ``rf`` > 0; ``adjacent``: with the
+        rule against the next tooth's fillet (without it, the fillet's own fit on this flank)."""
+        deg = math.degrees
+        if not rf < self.rho_f:
+            return ("dca.root_fillet", rf, "the root fillet does not fit: its radius must be smaller than "
+                    f"the concave arc radius rho_f = {self.rho_f} mm")
+        try:
+            self.root_corner_angle()
+        except ValueError:
+            return ("dca.rho_f", self.rho_f, "the concave arc does not reach the root circle")
+        try:
+            _, th_f, th_r, psi_root = self.root_fillet_at(rf)
+        except ValueError:
+            return ("dca.root_fillet", rf, "the root fillet does not fit between the concave arc and the "
+                    "root circle (no tangent circle of that radius)")
+        if not self.delta < th_f < psi_root - math.pi:
+            return ("dca.root_fillet", rf, "the root fillet does not fit: its tangent point on the concave "
+                    f"arc (normal angle {deg(th_f):.3f}°) must lie between F ({deg(self.delta):.3f}°) and the "
+                    f"root circle ({deg(psi_root - math.pi):.3f}°)")
+        root_half = math.pi / 2 - th_r                  # T_r's polar angle about O from +Y
+        if adjacent and not root_half < self.pitch_half_angle:
+            return ("dca.root_fillet", rf, "the root fillet does not fit: fillets of adjacent teeth overlap "
+                    f"(this one reaches the root circle at {deg(root_half):.4f}°, beyond half the pitch "
+                    f"{deg(self.pitch_half_angle):.4f}°)")
+        return None
+
+    def manufactured(self, tip_round: float, root_fillet: float) -> "RoundedDCAFlank":
+        """This tooth with the tip round ``tip_round`` (0: the sharp corner on the tip circle) and the
+        root fillet ``root_fillet`` (0: none), as a :class:`RoundedDCAFlank` (itself if it is that one)."""
+        if self.rounded and (self.tip_round, self.root_fillet) == (tip_round, root_fillet):
+            return self
+        kw = {f: getattr(self, f) for f in ("y_p", "ha", "hf", "sp", "delta", "hla", "hlf", "rho_a", "rho_f",
+                                             "pitch_half_angle", "y_neutral_radius")}
+        return RoundedDCAFlank(**kw, tip_round=float(tip_round), root_fillet=float(root_fillet))
+
     # ------------------------------------------------------------ evaluation
     def segment(self, u: np.ndarray) -> np.ndarray:
         """Segment id (0 convex, 1 line, 2 concave) of each u."""
@@ -300,48 +440,27 @@ class RoundedDCAFlank(DCAFlank):
 
     # ------------------------------------------------------------ construction
     @cached_property
-    def O(self) -> np.ndarray:
-        return np.array([0.0, -self.y_neutral_radius])
-
-    @cached_property
-    def R_tip(self) -> float:
-        return self.y_neutral_radius + self.y_tip
-
-    @cached_property
-    def R_root(self) -> float:
-        return self.y_neutral_radius + self.y_root
-
-    @cached_property
     def _round(self):
-        """(centre, T_a normal angle on the convex arc, T_t normal angle) of the tip round."""
-        rt, ca = self.tip_round, self.Ca
-        corner = _meet(self.O, self.R_tip, ca, self.rho_a, ca, self.theta_tip)
-        a_corner = math.atan2(corner[1] - ca[1], corner[0] - ca[0])
-        c = _meet(self.O, self.R_tip - rt, ca, self.rho_a - rt, ca, a_corner)
-        th_a = math.atan2(c[1] - ca[1], c[0] - ca[0])
-        th_t = math.atan2(c[1] - self.O[1], c[0] - self.O[0])
-        return c, th_a, th_t, a_corner
+        """(centre, T_a normal angle on the convex arc, T_t normal angle, the corner's) of the tip round."""
+        return self.tip_round_at(self.tip_round)
 
     @cached_property
     def _fillet(self):
-        """(centre, T_f normal angle on the concave arc, T_r normal angle) of the root fillet."""
-        rf, cf = self.root_fillet, self.Cf
-        corner = _meet(self.O, self.R_root, cf, self.rho_f, cf, math.pi + self.theta_root)
-        psi_root = math.atan2(corner[1] - cf[1], corner[0] - cf[0]) % (2 * math.pi)
-        c = _meet(self.O, self.R_root + rf, cf, self.rho_f - rf, cf, psi_root)
-        psi_t = math.atan2(c[1] - cf[1], c[0] - cf[0]) % (2 * math.pi)
-        th_f = psi_t - math.pi                       # the concave arc's outward normal at T_f
-        th_r = math.atan2(c[1] - self.O[1], c[0] - self.O[0])
-        return c, th_f, th_r, psi_root
+        """(centre, T_f normal angle on the concave arc, T_r normal angle, ψ_root) of the root fillet."""
+        return self.root_fillet_at(self.root_fillet)
 
     @cached_property
     def _table(self) -> dict:
-        """Per piece: kind (+1 convex arc, 0 line, −1 concave arc), centre, radius, start normal angle."""
+        """Per piece: kind (+1 convex arc, 0 line, −1 concave arc), centre, radius, start normal angle.
+        With ``tip_round`` = 0 the tooth keeps its sharp corner on the tip circle (no tip_round piece:
+        the convex arc starts at the corner, which is what the round of radius 0 reduces to)."""
         rc, th_a, th_t, _ = self._round
         names, kinds, cen, rad, th0 = ["tip_round", "convex", "line", "concave"], [1, 1, 0, -1], \
             [rc, self.Ca, self.A, self.Cf], [self.tip_round, self.rho_a, 0.0, self.rho_f], \
             [th_t, th_a, self.delta, self.delta]
         lens = [self.tip_round * (th_t - th_a), self.rho_a * (th_a - self.delta), self.hla + self.hlf]
+        if self.tip_round == 0:
+            names, kinds, cen, rad, th0, lens = names[1:], kinds[1:], cen[1:], rad[1:], th0[1:], lens[1:]
         if self.root_fillet > 0:
             fc, th_f, th_r, _ = self._fillet
             lens += [self.rho_f * (th_f - self.delta), self.root_fillet * (th_r - th_f)]
@@ -386,41 +505,14 @@ class RoundedDCAFlank(DCAFlank):
 
     # ------------------------------------------------------------ checks
     def violation(self) -> tuple[str, float, str] | None:
-        """The sharp tooth's rules, then the round's and the fillet's: (case key, value, rule) or None."""
+        """The sharp tooth's rules, then the round's and the fillet's (:meth:`DCAFlank.edge_violation`):
+        (case key, value, rule) or None."""
         bad = super().violation()
         if bad is not None:
             return bad
         if self.y_neutral_radius <= 0:
             return ("dca.tip_round", self.tip_round, "the rounded tooth needs the neutral radius r_m > 0")
-        if not self.tip_round < self.rho_a:
-            return ("dca.tip_round", self.tip_round, f"the tip round must be smaller than the convex arc "
-                    f"radius rho_a = {self.rho_a} mm")
-        try:
-            _, th_a, th_t, a_corner = self._round
-        except ValueError:
-            return ("dca.tip_round", self.tip_round, "no circle of this radius is tangent to both the "
-                    "convex arc and the tip circle")
-        if not self.delta < th_a < a_corner:
-            return ("dca.tip_round", self.tip_round, "the tip round does not fit on the convex arc: its "
-                    f"tangent point (normal angle {math.degrees(th_a):.3f}°) must lie above A "
-                    f"({math.degrees(self.delta):.3f}°)")
-        if not th_t < math.pi / 2:
-            return ("dca.tip_round", self.tip_round, "the tip rounds of the two flanks overlap: the tip "
-                    "circle keeps no flat")
-        if self.root_fillet > 0:
-            if not self.root_fillet < self.rho_f:
-                return ("dca.root_fillet", self.root_fillet, "the root fillet must be smaller than the "
-                                f"concave arc radius rho_f = {self.rho_f} mm")
-            try:
-                _, th_f, th_r, psi_root = self._fillet
-            except ValueError:
-                return ("dca.root_fillet", self.root_fillet, "no circle of this radius is tangent to both "
-                                "the concave arc and the root circle")
-            if not self.delta < th_f < psi_root - math.pi:
-                return ("dca.root_fillet", self.root_fillet, "the root fillet's tangent point is not on "
-                                "the concave arc between F and the root circle")
-            # (whether the fillets of adjacent teeth overlap is the mesher's check: one flank does not need it)
-        return None
+        return self.edge_violation(self.tip_round, self.root_fillet)
 
     # ------------------------------------------------------------ evaluation
     def segment(self, u: np.ndarray) -> np.ndarray:

@@ -18,8 +18,9 @@ from +Y1 towards +X1; tooth k + 1 is tooth k turned by 2π/zf.
   circle; it must end above the tangent point A on the convex arc and leave a tip flat
   2·R_t·θ_t > 0 between the two rounds.
 
-These are the rules :mod:`meshing.fs_geometry` applies when it builds the ring;
-``tests/test_design_eval.py`` compares the two.
+The round and the fillet are those of :class:`conjugate.geometry.dca.DCAFlank` (``tip_round_at``,
+``root_fillet_at``; their rules ``edge_violation``), the ones the casefile checks and
+:mod:`meshing.fs_geometry` builds the ring from; this module measures lands and thicknesses on them.
 """
 from __future__ import annotations
 
@@ -29,9 +30,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import optimize
 
-from conjugate.geometry.curves import Arc, Line
+from conjugate.geometry.curves import Line
 from conjugate.geometry.dca import DCAFlank
-from conjugate.geometry.plane import circle_intersections, nearest_by_angle, reversed_piece, short_arc
+from conjugate.geometry.plane import reversed_piece, short_arc
 
 
 def _polar(p, O) -> float:
@@ -72,28 +73,20 @@ class ToothBlank:
         return math.pi / self.zf
 
     # ------------------------------------------------------------ root
-    def _root_corner_angle(self) -> float:
-        """Angle about Cf of the concave arc's intersection with the root circle (rad)."""
-        fl = self.flank
-        pts = circle_intersections(self.O, self.R_root, fl.Cf, fl.rho_f)
-        c0 = nearest_by_angle(pts, fl.Cf, math.pi + fl.theta_root)
-        return _ang(c0 - fl.Cf) % (2 * math.pi)
-
     def fillet(self, rf: float):
-        """Root fillet of radius rf: (centre, tangent point on the concave arc, on the root circle).
+        """Root fillet of radius rf: (centre, tangent point on the concave arc, on the root circle),
+        the construction of :meth:`DCAFlank.root_fillet_at`.
 
-        Raises ValueError if it does not fit (no tangent circle, or its tangent point on the
-        concave arc is not between F and the root circle).
+        Raises ValueError if it does not fit on the flank (:meth:`DCAFlank.root_fillet_violation`
+        without the next tooth's fillet: :meth:`root_land` measures that).
         """
         fl = self.flank
-        if not 0 < rf < fl.rho_f:
-            raise ValueError(f"root fillet {rf} must lie in (0, rho_f = {fl.rho_f})")
-        psi_root = self._root_corner_angle()
-        cands = circle_intersections(self.O, self.R_root + rf, fl.Cf, fl.rho_f - rf)
-        c = nearest_by_angle(cands, fl.Cf, psi_root)
-        psi_t = _ang(c - fl.Cf) % (2 * math.pi)
-        if not (math.pi + fl.delta < psi_t < psi_root):
-            raise ValueError("root fillet tangent point not on the concave arc")
+        if not rf > 0:
+            raise ValueError(f"root fillet {rf} must be > 0")
+        bad = fl.root_fillet_violation(rf, adjacent=False)
+        if bad is not None:
+            raise ValueError(bad[2])
+        c, _, _, _ = fl.root_fillet_at(rf)
         Tf = fl.Cf + fl.rho_f * (c - fl.Cf) / np.linalg.norm(c - fl.Cf)
         Tr = self.O + self.R_root * (c - self.O) / np.linalg.norm(c - self.O)
         return c, Tf, Tr
@@ -101,9 +94,7 @@ class ToothBlank:
     def root_land(self, rf: float) -> float:
         """Root-circle arc between the fillets of adjacent teeth (mm); < 0 if they overlap."""
         if rf <= 0:
-            pts = circle_intersections(self.O, self.R_root, self.flank.Cf, self.flank.rho_f)
-            c0 = nearest_by_angle(pts, self.flank.Cf, math.pi + self.flank.theta_root)
-            return 2 * self.R_root * (self.half_pitch - _polar(c0, self.O))
+            return 2 * self.R_root * (self.half_pitch - _polar(self.flank.root_corner(), self.O))
         _, _, Tr = self.fillet(rf)
         return 2 * self.R_root * (self.half_pitch - _polar(Tr, self.O))
 
@@ -135,10 +126,8 @@ class ToothBlank:
 
     # ------------------------------------------------------------ tip
     def tip_corner(self) -> np.ndarray:
-        """Right tip corner T: the convex arc meets the tip circle (S1, mm)."""
-        fl = self.flank
-        pts = circle_intersections(self.O, self.R_tip, fl.Ca, fl.rho_a)
-        return nearest_by_angle(pts, fl.Ca, fl.theta_tip)
+        """Right tip corner T: the convex arc meets the tip circle (S1, mm; :meth:`DCAFlank.tip_corner`)."""
+        return self.flank.tip_corner()
 
     def tip_thickness(self) -> float:
         """Tip-circle arc between the tip corners of the sharp profile (mm)."""
@@ -146,12 +135,11 @@ class ToothBlank:
 
     def tip_round(self, rt: float):
         """Right tip round of radius rt: (centre, tangent point on the convex arc, on the tip circle,
-        the tip flat left between both rounds in mm, the round's end above A in mm of convex arc).
-        The round fits when both lengths are > 0."""
+        the tip flat left between both rounds in mm, the round's end above A in mm of convex arc), the
+        construction of :meth:`DCAFlank.tip_round_at` (its rules: :meth:`DCAFlank.tip_round_violation`).
+        ValueError if no such circle exists."""
         fl = self.flank
-        T = self.tip_corner()
-        cands = circle_intersections(self.O, self.R_tip - rt, fl.Ca, fl.rho_a - rt)
-        c = nearest_by_angle(cands, fl.Ca, _ang(T - fl.Ca))
+        c, _, _, _ = fl.tip_round_at(rt)
         Ta = fl.Ca + fl.rho_a * (c - fl.Ca) / np.linalg.norm(c - fl.Ca)
         Tt = self.O + self.R_tip * (c - self.O) / np.linalg.norm(c - self.O)
         flat = 2 * self.R_tip * _polar(Tt, self.O)
@@ -170,13 +158,10 @@ class ToothBlank:
             right = right + (short_arc(self.O, self.R_root, np.array(right[-1].p1), mid),)
             left = tuple(reversed_piece(p.mirrored()) for p in reversed(right))
             return left + (fl.tip_piece(),) + right
-        c, Tf, Tr = self.fillet(rf)
-        conv, line, _ = fl.pieces()
-        psi_t = _ang(Tf - fl.Cf) % (2 * math.pi)
-        conc = Arc((float(fl.Cf[0]), float(fl.Cf[1])), fl.rho_f, math.pi + fl.delta, psi_t)
-        fil = short_arc(c, rf, Tf, Tr)
-        mid = self.O + self.R_root * np.array([math.sin(self.half_pitch), math.cos(self.half_pitch)])
-        root = short_arc(self.O, self.R_root, Tr, mid)
+        self.fillet(rf)                          # ValueError if it does not fit
+        conv, line, _ = fl.pieces()              # the sharp tooth: its convex arc from the tip line
+        conc, fil = fl.manufactured(0.0, rf).pieces()[-2:]
+        root = short_arc(self.O, self.R_root, np.array(fil.p1), mid)
         right = (conv, line, conc, fil, root)
         left = tuple(reversed_piece(p.mirrored()) for p in reversed(right))
         tl, tr = left[-1].p1, right[0].p0
