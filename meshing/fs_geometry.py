@@ -4,23 +4,21 @@ Global frame (see :mod:`meshing.chain`): gear centre at the origin, tooth 0 axis
 +Y, tooth k axis at polar angle θ_k = 2πk/zf from +Y towards +X. A point r1 of the
 tooth frame S1 maps to R(θ_k)·(r1 + (0, r_m)).
 
-Construction of tooth 0 (right half; the left half is its mirror x → −x):
+Tooth 0 (right half; the left half is its mirror x → −x) is the manufactured tooth of
+:meth:`conjugate.geometry.dca.DCAFlank.manufactured`, built in S1 and translated by (0, r_m):
 
 - tip: the arc of the tip circle R_t = r_m + y_tip between the two tip corners T,
-  T' where each convex flank arc meets that circle (circle–circle intersection;
-  the DCA tip line y = y_tip touches the tip circle only on the axis, so the corner
-  lies a little below the line and the convex arc is trimmed there);
+  T' where each convex flank arc meets that circle (the DCA tip line y = y_tip touches the
+  tip circle only on the axis, so the corner lies a little below the line and the convex arc
+  is trimmed there);
 - optional tip round of radius r_t (``dca.tip_round`` > 0) in place of that corner, tangent
-  internally to the convex arc (centre at distance ρa − r_t from Ca) and to the tip circle
-  (centre at distance R_t − r_t from the origin); the tip arc and the convex arc then end
+  internally to the convex arc and to the tip circle; the tip arc and the convex arc then end
   at its tangent points T_t and T_a. A sharp corner against a CS flank is an edge contact
   whose pressure and stress are singular (they grow without bound as the mesh is refined);
   the round makes that contact a Hertzian one with a finite, mesh-convergent peak;
-- convex arc T → A, line A → F, concave arc F → T_f (DCAFlank pieces);
-- root fillet of radius r_f (``dca.root_fillet``) tangent to the concave arc
-  (internally: centre at distance ρf − r_f from Cf) and to the root circle
-  R_r = r_m + y_root (externally: centre at distance R_r + r_f from the origin);
-  T_f and T_r are its tangent points;
+- convex arc → A, line A → F, concave arc F → T_f;
+- root fillet of radius r_f (``dca.root_fillet``) tangent to the concave arc and to the root
+  circle R_r = r_m + y_root; T_f and T_r are its tangent points;
 - root: the arc of the root circle from T_r of tooth k to T_r' of tooth k + 1.
 
 Every geometric rule (``DCAFlank.violation``, ``DCAFlank.edge_violation``) is checked with a
@@ -37,7 +35,7 @@ from casefile import Case, CaseError
 from conjugate.geometry.curves import Arc, Line
 from conjugate.geometry.dca import DCAFlank
 from conjugate.geometry.manufacture import ToothBlank
-from conjugate.geometry.plane import circle_intersections, fillet_between, nearest_by_angle, reversed_piece
+from conjugate.geometry.plane import reversed_piece
 
 from .chain import Labelled, arc_between, mirror_piece, polar_angle, rotate_piece, signed_area
 
@@ -121,68 +119,36 @@ class FSTooth:
         return outer - math.pi * self.r_bore**2
 
 
-def _angle_on(center, p) -> float:
-    return math.atan2(p[1] - center[1], p[0] - center[0])
+def _placed(pc, r_m: float):
+    """A piece of the tooth frame S1 in the global frame of tooth 0: translated by (0, r_m)."""
+    if isinstance(pc, Line):
+        return Line((pc.p0[0], pc.p0[1] + r_m), (pc.p1[0], pc.p1[1] + r_m))
+    return Arc((pc.center[0], pc.center[1] + r_m), pc.radius, pc.theta0, pc.theta1)
 
 
 def fs_tooth(case: Case, source: str = "") -> FSTooth:
-    """Build and check tooth 0 of the FS ring (global frame, mm); its rules are
-    ``DCAFlank.violation`` and ``DCAFlank.edge_violation`` (:mod:`conjugate.geometry.dca`)."""
+    """Build and check tooth 0 of the FS ring (global frame, mm).
+
+    The flank, its tip round (or its sharp corner on the tip circle) and its root fillet are the
+    manufactured tooth of :meth:`conjugate.geometry.dca.DCAFlank.manufactured`, built in S1 and
+    translated here; its rules are ``DCAFlank.violation`` and ``DCAFlank.edge_violation``."""
     fl = DCAFlank.from_case(case)
-    g = case.gear
+    g, d = case.gear, case.dca
     r_m, zf = case.r_m, g.zf
-    rf = case.dca.root_fillet
-    bad = fl.violation() or fl.edge_violation(case.dca.tip_round, rf)
+    bad = fl.violation() or fl.edge_violation(d.tip_round, d.root_fillet)
     if bad:
         key, value, rule = bad
         if key == "dca.root_fillet" and "adjacent" in rule:
             rule += (f"; the largest root fillet that fits this tooth is "
                      f"{_floor4(ToothBlank.from_case(case).max_fillet_axis())} mm")
         raise CaseError(key, value, rule, source)
-    r_tip, r_root, r_bore = r_m + fl.y_tip, r_m + fl.y_root, r_m - g.t / 2.0
-    sh = np.array([0.0, r_m])
-    ca, cf = fl.Ca + sh, fl.Cf + sh
-    A, F = fl.A + sh, fl.F + sh
-
-    # --- tip corner T: convex circle ∩ tip circle, the solution nearest the S1 tip corner
-    pts = circle_intersections((0.0, 0.0), r_tip, ca, fl.rho_a)
-    T = nearest_by_angle(pts, ca, fl.theta_tip)
-    th_T = _angle_on(ca, T)
-    tip_half = float(polar_angle(T))
-    rt, round_arc = case.dca.tip_round, None
-    if rt > 0:
-        th_T, tip_half, round_arc = _tip_round(ca, fl, r_tip, rt, T)
-    convex = Arc((float(ca[0]), float(ca[1])), fl.rho_a, th_T, fl.delta)
-    line = Line(tuple(A), tuple(F))
-
-    # --- root fillet: centre on circle(0, R_r + rf) ∩ circle(Cf, ρf − rf)
-    psi_F = math.pi + fl.delta                       # angle of F on the concave circle
-    corner = circle_intersections((0.0, 0.0), r_root, cf, fl.rho_f)
-    C0 = nearest_by_angle(corner, cf, math.pi + fl.theta_root)
-    psi_root = _angle_on(cf, C0) % (2 * math.pi)
-    cands = circle_intersections((0.0, 0.0), r_root + rf, cf, fl.rho_f - rf)
-    c = nearest_by_angle(cands, cf, psi_root)
-    psi_t = _angle_on(cf, c) % (2 * math.pi)
-    Tf = cf + fl.rho_f * (c - cf) / np.linalg.norm(c - cf)
-    Tr = c * r_root / np.linalg.norm(c)
-    concave = Arc((float(cf[0]), float(cf[1])), fl.rho_f, psi_F, psi_t)
-    # the fillet turns the opposite way to the concave arc (it is internally tangent): from Tf to Tr
-    fillet = arc_between(c, rf, Tf, Tr)
-    root_half = float(polar_angle(Tr))
-    return FSTooth(zf=zf, r_m=r_m, r_bore=r_bore, r_root=r_root, r_tip=r_tip, fillet=rf, convex=convex,
-                   line=line, concave=concave, root_fillet=fillet, tip_half_angle=tip_half,
-                   root_half_angle=root_half, tip_round=round_arc)
-
-
-def _tip_round(ca: np.ndarray, fl: DCAFlank, r_tip: float, rt: float, T: np.ndarray) -> tuple[float, float, Arc]:
-    """The right tip round of radius ``rt`` (mm) replacing the corner T (global frame).
-
-    Returns the normal angle of its tangent point T_a on the convex circle (rad, the new start
-    of the convex arc), the polar angle of its tangent point T_t on the tip circle (rad, the new
-    tip half-angle) and the round itself, T_t → T_a.
-    """
-    c, Ta, Tt = fillet_between(ca, fl.rho_a, -1, (0.0, 0.0), r_tip, -1, rt, near=T)
-    return _angle_on(ca, Ta), float(polar_angle(Tt)), arc_between(c, rt, Tt, Ta)
+    made = fl.manufactured(d.tip_round, d.root_fillet)
+    piece = {n: _placed(pc, r_m) for n, pc in zip(made.segment_names, made.pieces())}
+    right = tuple(piece.values())
+    return FSTooth(zf=zf, r_m=r_m, r_bore=r_m - g.t / 2.0, r_root=r_m + fl.y_root, r_tip=r_m + fl.y_tip,
+                   fillet=d.root_fillet, convex=piece["convex"], line=piece["line"], concave=piece["concave"],
+                   root_fillet=piece["root_fillet"], tip_half_angle=float(polar_angle(right[0].p0)),
+                   root_half_angle=float(polar_angle(right[-1].p1)), tip_round=piece.get("tip_round"))
 
 
 def _floor4(x: float) -> str:

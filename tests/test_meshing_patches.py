@@ -86,8 +86,11 @@ def test_patches_refine_the_mesh_there(case, rings, tmp_path):
     """Coarse mesh with the fixture CS: one patch per tip within mesh.patch_gap_um; every CS and FS
     boundary facet inside a patch (its centre more than one size inside the ball) is no longer
     than the patch size (5 %: gmsh rounds a curve's edge count to an integer, as in
-    test_meshing_mesh); with patch_radius = 0 there are none."""
+    test_meshing_mesh); with patch_radius = 0 there are none. The threshold is taken 1 µm below GAP:
+    tooth 0's tip lies exactly GAP from the fixture CS (it is built so), and at patch_gap_um = GAP·1e3
+    whether that tip gets a patch is decided by the last bit of the tip point."""
     fs, cs = rings
+    case = dataclasses.replace(case, mesh=dataclasses.replace(case.mesh, patch_gap_um=GAP * 1e3 - 1.0))
     sizes = sizes_for(case, fs.root_fillet.length, "coarse")
     pt = tip_contact_patches(case, fs, cs, sizes)
     _, _, gap = tip_gaps(case, fs, cs)
