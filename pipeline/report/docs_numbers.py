@@ -355,8 +355,8 @@ def block_dca160_fea(inp: Inputs) -> list[str]:
     s = {m: inp.json("dca160", m, "fea", "summary.json", command="make case=dca160") for m in METHODS}
     head = (f"Default mesh ({' / '.join(sig(s[m]['model']['mesh_stats']['dofs'] / 1e6, 3) for m in METHODS)} M DOFs, "
             f"approximate / precise; {'half of them solved' if s['precise']['model']['symmetry'].get('half_turn') else 'the whole ring'}), "
-            f"{s['precise']['model']['torque_Nmm'] / 1e3:g} N·m, `fea.kinematics = \"{s['precise']['model']['kinematics']}\"`; "
-            f"code `{s['precise']['code_version']}`:")
+            f"{s['precise']['model']['torque_Nmm'] / 1e3:g} N·m, `fea.kinematics = \"{s['precise']['model']['kinematics']}\"` "
+            f"(each summary records the code that wrote it):")
     return [head, ""] + table(["metric", "approximate", "precise", "paper"], rows)
 
 
@@ -418,7 +418,7 @@ def block_bench_stages(inp: Inputs) -> list[str]:
     for lv, r in b.get("mesh", {}).get("levels", {}).items():
         rows.append([f"meshing, precise design, {lv}", f"gmsh {r['gmsh_s']:.1f} s, {r['wall_s']:.1f} s in all",
                      " / ".join(f"{k} {v / 1e3:.0f} k" for k, v in r["elements"].items()) + " elements"])
-    return [f"`make bench` of code `{b['code_version']}` (`results/bench.json`; wall time, best of 3, on the machine as it was):",
+    return ["`make bench` (`results/bench.json`, which records the code it ran; wall time, best of 3, on the machine as it was):",
             ""] + table(["stage", "time", "accuracy / size"], rows)
 
 
@@ -663,7 +663,7 @@ BLOCKS = (
     Block("dca160 FEA", ("README.md",), "results/dca160/*/fea/summary.json (`make case=dca160`)", False, block_dca160_fea),
     Block("dca160 claims", ("README.md",), "results/dca160/comparison.json (`make case=dca160`)", False,
           block_dca160_claims),
-    Block("dca160 FEA cost", ("README.md", "docs/benchmarks.md", "docs/fem.md"), "results/dca160/*/fea/summary.json (`make case=dca160`)", False,
+    Block("dca160 FEA cost", ("docs/benchmarks.md", "docs/fem.md"), "results/dca160/*/fea/summary.json (`make case=dca160`)", False,
           block_dca160_fea_cost),
     Block("dca160 mesh", ("docs/meshing.md",), "results/dca160/*/mesh/quality.json (`make mesh case=dca160`)", False,
           block_dca160_mesh),
