@@ -41,7 +41,7 @@ import numpy as np
 from scipy import sparse
 from scipy.spatial import cKDTree
 
-from .surface import Surface, p2_line_shape, p2_line_shape_ds
+from .surface import Surface, p2_line_shape
 
 
 @dataclass

@@ -14,32 +14,6 @@ import numpy as np  # noqa: E402
 from casefile.output import save_figure  # noqa: E402
 
 
-def von_mises_major_axis(path: Path, model, fields: dict, title: str, scale: float = 1.0,
-                         half_width_mm: float = 1.5, r_band: tuple[float, float] = (24.3, 26.2)) -> Path:
-    """Von Mises (MPa) on the deformed shape in a window around +Y (the major-axis engagement):
-    elements with |x| < half_width and reference radius in r_band (mm)."""
-    m = model.mesh
-    nv = m.nvertices
-    U = fields["U"][:, :nv]
-    P = m.doflocs[:, :nv]
-    x = P + scale * U
-    cen = x[:, m.t].mean(axis=1)
-    rr = np.hypot(*P[:, m.t].mean(axis=1))
-    sel = (np.abs(cen[0]) < half_width_mm) & (cen[1] > 0) & (rr > r_band[0]) & (rr < r_band[1])
-    tri = mtri.Triangulation(x[0], x[1], m.t[:, sel].T)
-    fig, ax = plt.subplots(figsize=(10, 4.5))
-    tpc = ax.tripcolor(tri, fields["vm"][:nv], shading="gouraud", cmap="jet")
-    fig.colorbar(tpc, ax=ax, label="von Mises stress (MPa)")
-    ax.set_aspect("equal")
-    ax.set_xlim(-half_width_mm, half_width_mm)
-    ys = x[1, np.unique(m.t[:, sel])]
-    ax.set_ylim(ys.min() - 0.05, ys.max() + 0.05)
-    ax.set_xlabel("x (mm)")
-    ax.set_ylabel("y (mm)")
-    ax.set_title(f"{title}: von Mises on the deformed shape (displacement ×{scale:g}), major axis +Y")
-    return save_figure(fig, path)
-
-
 def load_share(path: Path, contact: dict, title: str, zf: int) -> Path:
     share = np.asarray(contact["load_share"])
     k = np.arange(zf)

@@ -16,7 +16,6 @@ s(φ1) is extended beyond ±90° with s(φ1 + nπ) = s(φ1) + n·π·r_m (half t
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np

@@ -22,11 +22,6 @@ from conjugate.motion.kinematics import Kinematics, Motion, rotate, rotate_t
 from conjugate.zoom import zoom
 
 
-def _kr(v: np.ndarray) -> np.ndarray:
-    """K·v with K = [[0, 1], [−1, 0]]."""
-    return np.stack([v[..., 1], -v[..., 0]], -1)
-
-
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]
 

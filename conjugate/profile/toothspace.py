@@ -31,10 +31,6 @@ from conjugate.profile.arcfit import FlankFit
 PIECE_NAMES_RIGHT = ("bottom_fillet", "concave", "line", "convex", "tip_fillet", "tip")
 
 
-def _wrap(a):
-    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
-
-
 def _ang(v) -> float:
     return math.atan2(v[1], v[0])
 
@@ -180,11 +176,6 @@ def tip_construction(fit: FlankFit, zc: int, r_nominal: float, f: float, min_pie
     if _tip_fillets(fit, zc, np.array([R]), f)[1][0] >= min_piece:
         return "fully_rounded", R
     return "raised", smallest(pieces_ok, R)
-
-
-def tip_radius(fit: FlankFit, zc: int, r_nominal: float, f: float, min_piece: float = 0.0) -> float:
-    """CS tip-circle radius of :func:`tip_construction` (mm)."""
-    return tip_construction(fit, zc, r_nominal, f, min_piece)[1]
 
 
 def _floor3(x: float) -> float:

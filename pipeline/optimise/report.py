@@ -6,7 +6,6 @@ quarter cycle (µm, precise kinematics, FS with its root fillets; ``conjugate.ba
 """
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np

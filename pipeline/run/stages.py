@@ -186,12 +186,6 @@ def run_stages(case_path: str | Path, out_root: str | Path, stages=None, quiet: 
     return {st.name: run_stage(st, case_path, out_root, quiet) for st in select(stages)}
 
 
-def outputs_present(results: Path, case_name: str, methods, stages=None) -> bool:
-    """Whether every output of the selected stages exists for every method."""
-    return all((Path(results) / case_name / m / f).is_file()
-               for st in select(stages) for m in methods for f in st.outputs)
-
-
 # ---------------------------------------------------------------- the Makefile's stage rules
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = ("casefile", "conjugate", "meshing", "fem", "pipeline")
